@@ -1,0 +1,11 @@
+description: Replay a recorded source (bag or pcap) through the graph and record every vehicle.
+# Pipeline order: the supervisor starts and stops nodes in this order, upstream first, so
+# that each node can hand on what it holds before the next one stops.
+nodes:
+  - name: ingest
+    entry: lidar_fhwa.nodes.ingest
+    params: [config/ingest.yaml]
+    source: true
+  - name: recorder
+    entry: lidar_fhwa.nodes.recorder
+    params: [config/recorder.yaml]

@@ -1,0 +1,217 @@
+"""The `lidar-fhwa` command. Heavy imports (rclpy, Open3D) stay inside the subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE_BAG = ROOT / 'bags' / 'sample_roadside'
+
+
+class UserError(Exception):
+    """A mistake on the command line: one clear line, exit code 1."""
+
+
+def say(text: str) -> None:
+    print(text, flush=True)
+
+
+def _supervise(script: object, overrides: dict[str, list[str]], in_process: bool) -> int:
+    if in_process:
+        from lidar_fhwa.graph import run_in_process
+
+        return run_in_process(script, overrides)  # type: ignore[arg-type]
+    from lidar_fhwa.supervisor import Supervisor, format_summary
+
+    result = Supervisor(script, overrides=overrides).run()  # type: ignore[arg-type]
+    say(format_summary(result))
+    return 0 if result.ok else 1
+
+
+def _load(script_name: str, only: Sequence[str] | None) -> object:
+    from lidar_fhwa.launch_script import LaunchScriptError, load_launch_script
+
+    try:
+        script = load_launch_script(script_name, root=ROOT)
+        return script.only(only) if only else script
+    except LaunchScriptError as error:
+        raise UserError(str(error)) from error
+
+
+def _overrides(items: Sequence[str]) -> dict[str, list[str]]:
+    from lidar_fhwa.launch_script import LaunchScriptError, parse_param_overrides
+
+    try:
+        return parse_param_overrides(items)
+    except LaunchScriptError as error:
+        raise UserError(str(error)) from error
+
+
+def cmd_launch(args: argparse.Namespace) -> int:
+    script = _load(args.script, args.only)
+    overrides = _overrides(args.param)
+    if args.print_config:
+        from lidar_fhwa.supervisor import node_command
+
+        for spec in script.nodes:  # type: ignore[attr-defined]
+            say(' '.join(node_command(spec, overrides.get(spec.name, []), python='python')))
+        return 0
+    return _supervise(script, overrides, args.in_process)
+
+
+def replay(source: str, *, report: Path, topic: str | None, rate: float, in_process: bool,
+           extra: Sequence[str] = ()) -> int:
+    path = Path(source)
+    if not path.exists():
+        raise UserError(f'no such bag or pcap: {source}')
+    kind = 'pcap' if path.suffix in ('.pcap', '.pcapng') else 'bag'
+    uri = f'{kind}:{path.resolve()}' + (f'#{topic}' if topic and kind == 'bag' else '')
+    records = report.with_suffix('.records.jsonl')
+    records.unlink(missing_ok=True)
+    overrides = _overrides([
+        f'ingest.sources=["{uri}"]', f'ingest.rate={rate}',
+        f'recorder.report_path={report.resolve()}', f'recorder.records_path={records.resolve()}',
+        *extra,
+    ])
+    code = _supervise(_load('replay', None), overrides, in_process)
+    if not report.exists():
+        raise UserError(f'the replay wrote no report (exit code {code}); see the log above')
+    from lidar_fhwa.eval.report import format_vehicle_table
+
+    report_data = json.loads(report.read_text())
+    say(format_vehicle_table(report_data))
+    say(f'report: {report}')
+    return code
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    if not args.rate >= 0:
+        raise UserError(f'--rate must be >= 0 (0 = as fast as the graph keeps up), got {args.rate}')
+    return replay(args.bag, report=Path(args.report), topic=args.topic, rate=args.rate,
+                  in_process=args.in_process, extra=args.param)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    if not SAMPLE_BAG.exists():
+        raise UserError(f'the sample bag {SAMPLE_BAG} is missing from this checkout')
+    return replay(str(SAMPLE_BAG), report=Path(args.report), topic=None, rate=0.0,
+                  in_process=False)
+
+
+def cmd_decode(args: argparse.Namespace) -> int:
+    from lidar_fhwa.io import IngestError, VelodyneConfig, write_pcd
+    from lidar_fhwa.io.sources import iter_finite_source, parse_source
+
+    path = Path(args.source)
+    if not path.exists():
+        raise UserError(f'no such bag or pcap: {args.source}')
+    kind = 'pcap' if path.suffix in ('.pcap', '.pcapng') else 'bag'
+    spec = parse_source(f'{kind}:{path}' + (f'#{args.topic}' if args.topic else ''))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = dropped = 0
+    try:
+        for item in iter_finite_source(spec, VelodyneConfig(model=args.model)):
+            if item.frame is None:
+                dropped += 1
+                say(f'dropped message at {item.recv_ns}: {item.error}')
+                continue
+            write_pcd(out / f'{item.frame.stamp_ns}.pcd', item.frame.points)
+            written += 1
+    except IngestError as error:
+        raise UserError(str(error)) from error
+    say(f'{written} frames written to {out} ({dropped} dropped)')
+    return 0 if written else 1
+
+
+def test_environment() -> dict[str, str]:
+    """DDS kept on this host, and a domain of its own so parallel runs cannot hear each other."""
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+    return env
+
+
+def cmd_test(args: argparse.Namespace) -> int:
+    command = [sys.executable, '-m', 'pytest', str(ROOT / 'test'), '-p', 'no:cacheprovider',
+               *args.pytest_args]
+    return subprocess.call(command, cwd=ROOT, env=test_environment())
+
+
+def cmd_env(args: argparse.Namespace) -> int:
+    command = list(args.command)
+    if command and command[0] == '--':
+        command = command[1:]
+    if not command:
+        raise UserError('usage: lidar-fhwa env -- CMD [ARGS...]')
+    if shutil.which(command[0]) is None:
+        raise UserError(f'command not found: {command[0]}')
+    os.execvp(command[0], command)
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog='lidar-fhwa', description=__doc__)
+    sub = top.add_subparsers(dest='command', required=True)
+
+    def graph_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument('-p', '--param', action='append', default=[], metavar='NODE.NAME=VALUE',
+                       help='set a node parameter (value read as YAML)')
+        p.add_argument('--in-process', action='store_true',
+                       help='run every node in this process on one executor')
+
+    p = sub.add_parser('demo', help='replay the shipped sample bag')
+    p.add_argument('--report', default='out/demo_report.json')
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser('test', help='run the test suite (extra arguments go to pytest)')
+    p.add_argument('pytest_args', nargs=argparse.REMAINDER)
+    p.set_defaults(func=cmd_test)
+
+    p = sub.add_parser('replay', help='run the replay graph over a bag or pcap')
+    p.add_argument('bag')
+    p.add_argument('--report', default='out/report.json')
+    p.add_argument('--topic', help='point topic (default: auto-detected)')
+    p.add_argument('--rate', type=float, default=0.0,
+                   help='1.0 = recorded rate; 0 = as fast as the graph keeps up (default)')
+    graph_options(p)
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser('decode', help='decode a bag or pcap into binary PCD files')
+    p.add_argument('source')
+    p.add_argument('--out', required=True)
+    p.add_argument('--topic')
+    p.add_argument('--model', help='Velodyne model (default: from the packets)')
+    p.set_defaults(func=cmd_decode)
+
+    p = sub.add_parser('launch', help='run a launch script (a name in launch_scripts/ or a path)')
+    p.add_argument('script')
+    p.add_argument('--only', nargs='+', metavar='NODE', help='run only these nodes')
+    p.add_argument('--print-config', action='store_true',
+                   help='print each node command line with its parameters, then exit')
+    graph_options(p)
+    p.set_defaults(func=cmd_launch)
+
+    p = sub.add_parser('env', help='run a command inside the sourced ROS 2 environment')
+    p.add_argument('command', nargs=argparse.REMAINDER)
+    p.set_defaults(func=cmd_env)
+    return top
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except UserError as error:
+        print(f'lidar-fhwa: {error}', file=sys.stderr)
+        return 1
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

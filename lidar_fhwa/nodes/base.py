@@ -1,0 +1,110 @@
+"""What every lidar_fhwa node shares: QoS profiles, the heartbeat the supervisor watches, an
+orderly stop that flushes what the node holds, and the `main()` body.
+
+A node stops in two ways. A finite source (ingest on a bag) sets `finished` when its input is
+done. Any node receives SIGINT or SIGTERM from the supervisor or a person: then `drain()` hands
+on what it holds (a tracker its live tracks, the recorder its report) before the process exits,
+which is why rclpy's own signal handlers are not installed (they would shut the context down
+before the node could publish).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+from rclpy.signals import SignalHandlerOptions
+
+# Sensor data: best effort, keep last 5 (DESIGN.md, "QoS").
+SENSOR_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=5,
+    reliability=qos_profile_sensor_data.reliability,
+    durability=qos_profile_sensor_data.durability,
+)
+# Per-vehicle results: reliable, transient local, deep enough that a late recorder misses none.
+VEHICLE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+# The latest status of a stream: reliable, transient local, one deep.
+STATUS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+HEARTBEAT_ENV = 'LIDAR_FHWA_HEARTBEAT'
+
+
+class ParameterValueError(ValueError):
+    """A node parameter has a value the node cannot run with."""
+
+
+class StageNode(Node):
+    """A node of the graph: heartbeat, `finished` for finite sources, `drain()` on stop."""
+
+    def __init__(self, name: str, **node_kwargs: object) -> None:
+        # node_kwargs (cli_args, parameter_overrides) let a graph run in one process.
+        super().__init__(name, **node_kwargs)  # type: ignore[arg-type]
+        self.finished = threading.Event()
+        self.exit_code = 0
+        heartbeat = os.environ.get(HEARTBEAT_ENV)
+        if heartbeat:
+            beat = Path(heartbeat).touch
+            beat()
+            self.create_timer(1.0, beat)
+
+    def drain(self, executor: SingleThreadedExecutor) -> None:
+        """Hand on what the node holds before it stops; the default holds nothing."""
+
+    def spin_for(self, executor: SingleThreadedExecutor, seconds: float) -> None:
+        """Keep serving callbacks for a while (deliveries in flight during a drain)."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=min(0.05, max(deadline - time.monotonic(), 0.0)))
+
+
+def run_node(node_class: type[StageNode], args: list[str] | None = None) -> int:
+    """Body of every node's `main()`: init, spin until finished or signalled, drain, exit."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+
+    def on_signal(signum: int, _frame: object) -> None:
+        if stop.is_set():  # a second signal: give up on the drain
+            os._exit(128 + signum)
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node: StageNode | None = None
+    try:
+        try:
+            node = node_class()
+        except ParameterValueError as error:
+            print(f'[{node_class.__name__}] bad parameter: {error}', file=sys.stderr)
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and not node.finished.is_set():
+            executor.spin_once(timeout_sec=0.1)
+        node.drain(executor)
+        return node.exit_code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

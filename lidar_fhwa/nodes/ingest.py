@@ -1,0 +1,342 @@
+"""ingest: points from a driver topic, Velodyne or Livox UDP, a pcap or a bag, into the road
+frame on /lidar_fhwa/points; counts on /lidar_fhwa/ingest/status and /diagnostics."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from lidar_fhwa_msgs.msg import StreamStatus
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header
+
+from lidar_fhwa.core.errors import CoreError
+from lidar_fhwa.core.ingest import DropCounter, FrameMerger, PacingConfig, ReplayClock, points_to_road
+from lidar_fhwa.core.road_frame import Extrinsics, fit_ground_plane, road_from_ground
+from lidar_fhwa.io import (
+    Frame,
+    IngestError,
+    VelodyneConfig,
+    array_to_pointcloud2,
+    pointcloud2_to_array,
+    rclpy_message_types,
+    to_point_frame,
+)
+from lidar_fhwa.io.sources import (
+    SourceSpec,
+    iter_finite_source,
+    open_live_source,
+    parse_source,
+)
+from lidar_fhwa.nodes.base import SENSOR_QOS, STATUS_QOS, ParameterValueError, StageNode, run_node
+
+POINTS_TOPIC = '/lidar_fhwa/points'
+CONSUMED_TOPIC = '/lidar_fhwa/points/consumed'
+STATUS_TOPIC = '/lidar_fhwa/ingest/status'
+
+
+def stamp_to_msg(stamp_ns: int) -> Time:
+    return Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+
+
+class IngestNode(StageNode):
+    def __init__(self, **node_kwargs: object) -> None:
+        super().__init__('ingest', **node_kwargs)
+        self.declare_parameter('sources', ['topic:/points'])
+        self.declare_parameter('extrinsics', [0.0])  # [x y z roll pitch yaw] per sensor
+        self.declare_parameter('time_offsets_s', [0.0])
+        self.declare_parameter('velodyne_model', '')
+        self.declare_parameter('rate', 1.0)
+        self.declare_parameter('max_in_flight', 2)
+        self.declare_parameter('required_subscribers', 0)
+        self.declare_parameter('merge_window_s', 0.05)
+        self.declare_parameter('min_points', 1)
+        self.declare_parameter('frame_id', 'road')
+        self.declare_parameter('status_period_s', 1.0)
+        try:
+            self._configure()
+        except (CoreError, IngestError, ValueError) as error:
+            raise ParameterValueError(str(error)) from error
+
+        self._types = rclpy_message_types()
+        self._lock = threading.Lock()
+        self._acked = threading.Condition(self._lock)
+        self._consumed = 0
+        self.published = 0
+        self.drops = DropCounter()
+        self.points_dropped = 0
+        self._first_ns: int | None = None
+        self._last_ns: int | None = None
+        self._latency_s: list[float] = []
+        self._points_pub = self.create_publisher(PointCloud2, POINTS_TOPIC, SENSOR_QOS)
+        self._status_pub = self.create_publisher(StreamStatus, STATUS_TOPIC, STATUS_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(Header, CONSUMED_TOPIC, self._on_consumed, 50)
+        self.create_timer(self._status_period_s, self._publish_status)
+        self._stop = threading.Event()
+        self._live = []
+        for index, spec in enumerate(self._specs):
+            if spec.kind == 'topic':
+                self.create_subscription(
+                    PointCloud2, spec.location,
+                    lambda msg, i=index: self._on_cloud(i, msg), SENSOR_QOS)
+            elif not spec.finite:
+                self._live.append((index, open_live_source(spec, self._velodyne)))
+        self._worker: threading.Thread | None = None
+        if self._finite or self._live:
+            self._worker = threading.Thread(target=self._run_sources, daemon=True)
+            self._worker.start()
+        self.get_logger().info(
+            f'reading {", ".join(s.kind + ":" + s.location for s in self._specs)} '
+            f'-> {POINTS_TOPIC} ({"auto-calibrated" if self._T is None else "extrinsics"})')
+
+    # --- configuration ------------------------------------------------------------------
+
+    def _configure(self) -> None:
+        param = self.get_parameter
+        texts = list(param('sources').value)
+        if not texts:
+            raise ValueError('sources is empty: name at least one source')
+        self._specs: list[SourceSpec] = [parse_source(t) for t in texts]
+        self._finite = [(i, s) for i, s in enumerate(self._specs) if s.finite]
+        if self._finite and len(self._finite) != len(self._specs):
+            raise ValueError(f'cannot mix recorded and live sources: {texts!r}')
+        extrinsics = list(param('extrinsics').value)
+        n = len(self._specs)
+        if extrinsics == [0.0]:
+            if n > 1:
+                raise ValueError(f'{n} sensors need extrinsics: 6 values each, got none')
+            self._T: list | None = None  # auto-calibrate from the ground
+        elif len(extrinsics) != 6 * n:
+            raise ValueError(f'extrinsics need 6 values per sensor ({6 * n}), got {extrinsics!r}')
+        else:
+            self._T = [Extrinsics.from_list(extrinsics[6 * i:6 * i + 6]).matrix() for i in range(n)]
+        offsets = list(param('time_offsets_s').value)
+        if offsets == [0.0]:
+            offsets = [0.0] * n
+        if len(offsets) != n or not np.all(np.isfinite(offsets)):
+            raise ValueError(f'time_offsets_s needs one finite value per sensor, got {offsets!r}')
+        self._offsets_ns = [int(round(o * 1e9)) for o in offsets]
+        model = param('velodyne_model').value
+        self._velodyne = VelodyneConfig(model=model or None)
+        self._pacing = PacingConfig(rate=float(param('rate').value),
+                                    max_in_flight=int(param('max_in_flight').value))
+        self._required_subscribers = int(param('required_subscribers').value)
+        self._merger = (FrameMerger(n, float(param('merge_window_s').value)) if n > 1 else None)
+        self._min_points = int(param('min_points').value)
+        if self._min_points < 1:
+            raise ValueError(f'min_points must be >= 1, got {self._min_points!r}')
+        self._frame_id = str(param('frame_id').value)
+        self._status_period_s = float(param('status_period_s').value)
+        if not self._status_period_s > 0:
+            raise ValueError(f'status_period_s must be > 0, got {self._status_period_s!r}')
+
+    # --- frames in ----------------------------------------------------------------------
+
+    def _on_cloud(self, sensor: int, msg: PointCloud2) -> None:
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        try:
+            points, bad = to_point_frame(pointcloud2_to_array(msg))
+        except IngestError as error:
+            self._drop(f'malformed PointCloud2: {error}')
+            return
+        self._handle(sensor, Frame(stamp_ns=stamp_ns, points=points, frame_id=msg.header.frame_id),
+                     nonfinite=bad)
+
+    def _run_sources(self) -> None:
+        try:
+            if self._finite:
+                self._replay()
+            else:
+                self._poll_live()
+        except IngestError as error:
+            self.get_logger().error(f'source failed: {error}')
+            self._drop(f'source failed: {error}')
+            self.exit_code = 1
+        finally:
+            for _, source in self._live:
+                source.close()
+        if self._finite:
+            self._finish()
+
+    def _replay(self) -> None:
+        self._wait_for_subscribers()
+        clock = ReplayClock(self._pacing.rate)
+        streams = [(i, iter_finite_source(s, self._velodyne)) for i, s in self._finite]
+        heads = {i: next(it, None) for i, it in streams}
+        iters = dict(streams)
+        while heads and not self._stop.is_set():
+            # Several recorded sensors play in receive-time order.
+            index = min((i for i in heads if heads[i] is not None),
+                        key=lambda i: heads[i].recv_ns, default=None)
+            if index is None:
+                break
+            item = heads[index]
+            heads[index] = next(iters[index], None)
+            time.sleep(clock.delay_s(item.recv_ns, time.monotonic()))
+            if item.frame is None:
+                self._drop(item.error or 'undecodable message')
+                continue
+            points, bad = to_point_frame(item.frame.points)
+            self._handle(index, Frame(item.frame.stamp_ns, points, item.frame.frame_id), bad)
+
+    def _poll_live(self) -> None:
+        while not self._stop.is_set():
+            for index, source in self._live:
+                for frame in source.poll(timeout_s=0.02):
+                    points, bad = to_point_frame(frame.points)
+                    self._handle(index, Frame(frame.stamp_ns, points, frame.frame_id), bad)
+
+    def _wait_for_subscribers(self) -> None:
+        """A replay waits for its consumers: a best-effort frame sent before them is lost."""
+        needed = self._required_subscribers
+        start = time.monotonic()
+        while self._points_pub.get_subscription_count() < needed and not self._stop.is_set():
+            if time.monotonic() - start > 5.0:
+                self.get_logger().info(f'waiting for {needed} subscribers on {POINTS_TOPIC}',
+                                       throttle_duration_sec=5.0)
+            time.sleep(0.05)
+
+    # --- frames out ---------------------------------------------------------------------
+
+    def _handle(self, sensor: int, frame: Frame, nonfinite: int = 0) -> None:
+        started = time.perf_counter()
+        with self._lock:
+            self.points_dropped += nonfinite
+        if len(frame.points) < self._min_points:
+            self._drop('empty frame' if len(frame.points) == 0 else 'too few points')
+            return
+        T = self._road_transform(sensor, frame)
+        if T is None:
+            return
+        stamp_ns = frame.stamp_ns + self._offsets_ns[sensor]
+        road = points_to_road(frame.points, T)
+        if self._merger is not None:
+            merged = self._merger.add(sensor, stamp_ns, road)
+            if merged is None:
+                return
+            stamp_ns, road = merged.stamp_ns, merged.points
+        self._publish(stamp_ns, road, started)
+
+    def _road_transform(self, sensor: int, frame: Frame) -> np.ndarray | None:
+        if self._T is not None:
+            return self._T[sensor]
+        try:
+            plane = fit_ground_plane(frame.xyz())
+        except CoreError as error:
+            self._drop(f'auto-calibration: {error}')
+            return None
+        self._T = [road_from_ground(plane)]
+        self.get_logger().info(
+            f'auto-calibrated: sensor {plane.sensor_height_m:.2f} m above the ground, '
+            f'ground normal {np.round(plane.normal, 3).tolist()} in the sensor frame')
+        return self._T[0]
+
+    def _publish(self, stamp_ns: int, points: np.ndarray, started: float) -> None:
+        if self._finite and self._pacing.rate == 0.0 and self.count_publishers(CONSUMED_TOPIC):
+            self._wait_for_consumer()
+        msg = array_to_pointcloud2(points, stamp_ns=stamp_ns, frame_id=self._frame_id,
+                                   types=self._types)
+        self._points_pub.publish(msg)
+        with self._lock:
+            self.published += 1
+            self._first_ns = stamp_ns if self._first_ns is None else self._first_ns
+            self._last_ns = stamp_ns
+            self._latency_s.append(time.perf_counter() - started)
+
+    def _wait_for_consumer(self) -> None:
+        """Backpressure: stay at most max_in_flight frames ahead of the consumer's acks."""
+        with self._acked:
+            while self.published - self._consumed >= self._pacing.max_in_flight:
+                if self._stop.is_set() or not self._acked.wait(timeout=5.0):
+                    if self._stop.is_set() or not self.count_publishers(CONSUMED_TOPIC):
+                        return
+                    self.get_logger().warn(
+                        f'consumer has not acknowledged frame {self._consumed + 1} for 5 s')
+
+    def _on_consumed(self, _msg: Header) -> None:
+        with self._acked:
+            self._consumed += 1
+            self._acked.notify_all()
+
+    def _drop(self, reason: str) -> None:
+        with self._lock:
+            self.drops.add(reason)
+        self.get_logger().warn(f'frame dropped: {reason}', throttle_duration_sec=2.0)
+
+    # --- status -------------------------------------------------------------------------
+
+    def _status(self, finished: bool) -> StreamStatus:
+        with self._lock:
+            status = StreamStatus(
+                source=';'.join(s.kind + ':' + s.location for s in self._specs),
+                frames_published=self.published, frames_dropped=self.drops.total,
+                finished=finished, errors=self.drops.lines() + [
+                    f'{count} x packet dropped (sensor {index}): {reason}'
+                    for index, source in self._live
+                    for reason, count in sorted(source.dropped.items())])
+            if self._first_ns is not None:
+                status.first_stamp = stamp_to_msg(self._first_ns)
+                status.last_stamp = stamp_to_msg(self._last_ns)
+        status.header.stamp = self.get_clock().now().to_msg()
+        status.header.frame_id = self._frame_id
+        return status
+
+    def _publish_status(self) -> None:
+        status = self._status(finished=False)
+        self._status_pub.publish(status)
+        with self._lock:
+            latency = self._latency_s
+            self._latency_s = []
+        level = DiagnosticStatus.WARN if status.frames_dropped else DiagnosticStatus.OK
+        values = {
+            'frames_published': status.frames_published,
+            'frames_dropped': status.frames_dropped,
+            'points_dropped_nonfinite': self.points_dropped,
+            'frame_rate_hz': len(latency) / self._status_period_s,
+            'latency_ms_mean': 1e3 * float(np.mean(latency)) if latency else 0.0,
+        }
+        diag = DiagnosticArray()
+        diag.header.stamp = status.header.stamp
+        diag.status = [DiagnosticStatus(
+            level=level, name='lidar_fhwa/ingest', hardware_id=status.source,
+            message='; '.join(status.errors) or 'ok',
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])]
+        self._diag_pub.publish(diag)
+
+    def _finish(self) -> None:
+        """A finite source is done: say so, reliably, then let the process end."""
+        if self._merger is not None and self._merger.unmatched:
+            with self._lock:
+                self.drops.add('no partner frame from the other sensor', self._merger.unmatched)
+        deadline = time.monotonic() + 10.0
+        while not self._status_pub.get_subscription_count() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        self._status_pub.publish(self._status(finished=True))
+        self._status_pub.wait_for_all_acked(Duration(seconds=5))
+        self.get_logger().info(
+            f'source done: {self.published} frames published, {self.drops.total} dropped')
+        self.finished.set()
+
+    def drain(self, executor: SingleThreadedExecutor) -> None:
+        self._stop.set()
+        with self._acked:
+            self._acked.notify_all()
+        if self._worker is not None:
+            self._worker.join(timeout=5.0)
+
+
+NODE_CLASS = IngestNode
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(IngestNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

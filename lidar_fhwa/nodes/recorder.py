@@ -1,0 +1,96 @@
+"""recorder: every per-vehicle result, written durably as it arrives, and the run's report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from lidar_fhwa_msgs.msg import (
+    CarriageInspection,
+    StreamStatus,
+    VehicleClassification,
+    VehicleModel,
+    VehicleObservation,
+)
+from rclpy.executors import SingleThreadedExecutor
+
+from lidar_fhwa.eval.report import RecordLog, build_report, read_records, write_report
+from lidar_fhwa.nodes.base import STATUS_QOS, VEHICLE_QOS, ParameterValueError, StageNode, run_node
+from lidar_fhwa.nodes.records import (
+    carriage_record,
+    classification_record,
+    model_record,
+    observation_record,
+    stream_record,
+)
+
+VEHICLE_TOPICS = (
+    ('/lidar_fhwa/observations', VehicleObservation, observation_record),
+    ('/lidar_fhwa/vehicles/model', VehicleModel, model_record),
+    ('/lidar_fhwa/vehicles/class', VehicleClassification, classification_record),
+    ('/lidar_fhwa/vehicles/carriage', CarriageInspection, carriage_record),
+)
+
+
+class RecorderNode(StageNode):
+    def __init__(self, **node_kwargs: object) -> None:
+        super().__init__('recorder', **node_kwargs)
+        self.declare_parameter('records_path', 'out/records.jsonl')
+        self.declare_parameter('report_path', 'out/report.json')
+        self.declare_parameter('drain_s', 1.0)
+        records = str(self.get_parameter('records_path').value)
+        report = str(self.get_parameter('report_path').value)
+        self._drain_s = float(self.get_parameter('drain_s').value)
+        if not records or not report:
+            raise ParameterValueError('records_path and report_path must be non-empty')
+        if not 0 <= self._drain_s <= 60:
+            raise ParameterValueError(f'drain_s must be within 0..60 s, got {self._drain_s!r}')
+        self._report_path = Path(report)
+        # A restarted recorder keeps what it had: the records on disk, and re-sent samples
+        # of transient-local topics are recognised as seen.
+        self._seen = {self._key(r) for r in read_records(Path(records))}
+        self._log = RecordLog(Path(records))
+        self._stream: dict[str, Any] | None = None
+        self.create_subscription(StreamStatus, '/lidar_fhwa/ingest/status', self._on_status,
+                                 STATUS_QOS)
+        for topic, msg_type, convert in VEHICLE_TOPICS:
+            self.create_subscription(msg_type, topic,
+                                     lambda msg, c=convert: self._record(c(msg)), VEHICLE_QOS)
+        self.get_logger().info(f'recording to {records}, report to {report}')
+
+    @staticmethod
+    def _key(record: dict[str, Any]) -> tuple[str, int]:
+        return (record['kind'], int(record.get('track_id', -1)))
+
+    def _record(self, record: dict[str, Any]) -> None:
+        if self._key(record) in self._seen:
+            return
+        self._seen.add(self._key(record))
+        self._log.append(record)
+
+    def _on_status(self, msg: StreamStatus) -> None:
+        self._stream = stream_record(msg)
+        if msg.finished:
+            self._log.append(self._stream)
+
+    def drain(self, executor: SingleThreadedExecutor) -> None:
+        self.spin_for(executor, self._drain_s)
+        if self._stream is not None:
+            self._log.append(self._stream)
+        self._log.close()
+        report = build_report(read_records(self._log.path), source='')
+        write_report(report, self._report_path)
+        self.get_logger().info(
+            f'report: {len(report["vehicles"])} vehicles, {report["frames"]} frames '
+            f'-> {self._report_path}')
+
+
+NODE_CLASS = RecorderNode
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(RecorderNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,15 @@
+# What the simulator knows about one vehicle at one frame.
+# Vehicle frame: x along the vehicle (front positive), y left, z up; origin on the ground below
+# the vehicle's centre.
+
+uint32 id                         # vehicle id, unique within a simulated run
+uint8 fhwa_class                  # FHWA-CA class 1..14
+string template_name              # vehicle library template it was drawn from
+geometry_msgs/Pose pose           # road frame: T_road_vehicle at the frame stamp
+geometry_msgs/Vector3 velocity    # m/s, road frame
+float32 length                    # m, bumper to bumper
+float32 width                     # m, mirrors excluded
+float32 height                    # m, above the ground
+float32[] axle_positions          # m, vehicle frame x of each axle, front to rear
+float32[] axle_spacings           # m, centre to centre, front to rear
+uint32[] point_indices            # indices of this vehicle's returns in the frame's cloud
