@@ -28,9 +28,13 @@ def _supervise(script: object, overrides: dict[str, list[str]], in_process: bool
         from lidar_fhwa.graph import run_in_process
 
         return run_in_process(script, overrides)  # type: ignore[arg-type]
-    from lidar_fhwa.supervisor import Supervisor, format_summary
+    from lidar_fhwa.supervisor import Supervisor, SupervisorError, format_summary
 
-    result = Supervisor(script, overrides=overrides).run()  # type: ignore[arg-type]
+    try:
+        supervisor = Supervisor(script, overrides=overrides)  # type: ignore[arg-type]
+    except SupervisorError as error:
+        raise UserError(str(error)) from error
+    result = supervisor.run()
     say(format_summary(result))
     return 0 if result.ok else 1
 
@@ -58,10 +62,12 @@ def cmd_launch(args: argparse.Namespace) -> int:
     script = _load(args.script, args.only)
     overrides = _overrides(args.param)
     if args.print_config:
+        from lidar_fhwa.launch_script import ALL_NODES
         from lidar_fhwa.supervisor import node_command
 
         for spec in script.nodes:  # type: ignore[attr-defined]
-            say(' '.join(node_command(spec, overrides.get(spec.name, []), python='python')))
+            items = overrides.get(ALL_NODES, []) + overrides.get(spec.name, [])
+            say(' '.join(node_command(spec, items, python='python')))
         return 0
     return _supervise(script, overrides, args.in_process)
 
@@ -88,7 +94,7 @@ def replay(source: str, *, report: Path, topic: str | None, rate: float, in_proc
     report_data = json.loads(report.read_text())
     say(format_vehicle_table(report_data))
     say(f'report: {report}')
-    return code
+    return code if report_data['frames'] else 1
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -140,8 +146,9 @@ def test_environment() -> dict[str, str]:
 
 
 def cmd_test(args: argparse.Namespace) -> int:
-    command = [sys.executable, '-m', 'pytest', str(ROOT / 'test'), '-p', 'no:cacheprovider',
-               *args.pytest_args]
+    named = [a for a in args.pytest_args if not a.startswith('-')]
+    command = [sys.executable, '-m', 'pytest', '-p', 'no:cacheprovider',
+               *([] if named else [str(ROOT / 'test')]), *args.pytest_args]
     return subprocess.call(command, cwd=ROOT, env=test_environment())
 
 

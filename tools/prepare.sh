@@ -70,7 +70,9 @@ cd "$root"
 )
 
 # Cache the environment that `install/setup.bash` makes, so each start is a plain `source`.
+# Path-like variables are prepended to, so a command run inside keeps what its caller had.
 (
+  unset PYTHONPATH AMENT_PREFIX_PATH CMAKE_PREFIX_PATH LD_LIBRARY_PATH COLCON_PREFIX_PATH
   # shellcheck disable=SC1091
   source "$venv/bin/activate"
   export AMENT_PREFIX_PATH="$VIRTUAL_ENV" CMAKE_PREFIX_PATH="$VIRTUAL_ENV"
@@ -78,10 +80,16 @@ cd "$root"
   # shellcheck disable=SC1091
   source "$root/install/setup.bash"
   set -u
-  for name in PATH PYTHONPATH AMENT_PREFIX_PATH CMAKE_PREFIX_PATH LD_LIBRARY_PATH VIRTUAL_ENV \
-      COLCON_PREFIX_PATH; do
-    if [[ -n "${!name:-}" ]]; then printf 'export %s=%q\n' "$name" "${!name}"; fi
+  printf 'export PATH=%q"${PATH:+:$PATH}"\n' "$venv/bin"
+  for name in PYTHONPATH AMENT_PREFIX_PATH CMAKE_PREFIX_PATH LD_LIBRARY_PATH COLCON_PREFIX_PATH; do
+    value="${!name:-}"
+    value="${value%:}"
+    if [[ -n "$value" ]]; then printf 'export %s=%q"${%s:+:$%s}"\n' "$name" "$value" "$name" "$name"; fi
   done
+  printf 'export VIRTUAL_ENV=%q\n' "$VIRTUAL_ENV"
   printf 'export RMW_IMPLEMENTATION=rmw_fastrtps_cpp\n'
+  # The ROS wheels' bootstrap re-executes Python once with the ROS library path; a caller that
+  # already went through it must not stop its children from doing the same.
+  printf 'unset _ROS_WHEELS_BOOTSTRAP_COMPLETE\n'
 ) >"$venv/lidar_fhwa.env"
 say "ready"

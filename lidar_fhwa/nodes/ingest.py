@@ -155,9 +155,9 @@ class IngestNode(StageNode):
             else:
                 self._poll_live()
         except IngestError as error:
+            # A broken bag or busy port is reported, not retried: a restart cannot mend it.
             self.get_logger().error(f'source failed: {error}')
             self._drop(f'source failed: {error}')
-            self.exit_code = 1
         finally:
             for _, source in self._live:
                 source.close()

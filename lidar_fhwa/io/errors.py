@@ -1,0 +1,23 @@
+"""Errors raised by the ingest layer (point clouds, bags, sensor packets)."""
+
+from __future__ import annotations
+
+
+class IngestError(Exception):
+    """Base of every error raised by :mod:`lidar_fhwa.io`."""
+
+
+class PointCloudError(IngestError):
+    """A point cloud (PointCloud2 message, PCD file, structured array) is malformed."""
+
+
+class BagError(IngestError):
+    """A bag cannot be opened or does not hold what was asked for."""
+
+
+class PacketError(IngestError):
+    """A packet capture or sensor packet cannot be read."""
+
+
+class IngestConfigError(IngestError):
+    """An ingest configuration value is invalid."""

@@ -1,0 +1,136 @@
+"""The frame record shared by every ingest path, and its point layout.
+
+``POINT_DTYPE`` is the ``velodyne_pointcloud`` layout: x, y, z and intensity as
+float32, ring as uint16, and time as float32 seconds *relative to the frame stamp*.
+Absolute point times are ``stamp_ns * 1e-9 + time.astype(np.float64)``: convert the
+float32 offsets to float64 before adding the stamp (NumPy 2 would otherwise compute
+the sum in float32, whose resolution at today's epoch seconds is 128 s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from .errors import PointCloudError
+
+POINT_DTYPE = np.dtype(
+    {
+        'names': ['x', 'y', 'z', 'intensity', 'ring', 'time'],
+        'formats': ['<f4', '<f4', '<f4', '<f4', '<u2', '<f4'],
+        'offsets': [0, 4, 8, 12, 16, 18],
+        'itemsize': 22,
+    },
+)
+"""Point layout: x, y, z [m], intensity, ring (laser/line index), time [s from stamp]."""
+
+INTENSITY_FIELDS = ('intensity', 'reflectivity', 'i')
+RING_FIELDS = ('ring', 'line', 'channel')
+TIME_FIELDS = ('time', 't', 'timestamp', 'offset_time')
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One sensor frame (scan).
+
+    Attributes:
+        stamp_ns: Time of the first point [ns since the epoch, sensor or host clock].
+        points: 1-D array of ``POINT_DTYPE``; ``time`` is relative to ``stamp_ns`` [s].
+        frame_id: TF frame the coordinates are expressed in.
+
+    """
+
+    stamp_ns: int
+    points: npt.NDArray[np.void]
+    frame_id: str
+
+    def __post_init__(self) -> None:
+        """Check the point array once, at the boundary."""
+        if self.points.dtype != POINT_DTYPE or self.points.ndim != 1:
+            msg = (
+                f'Frame points must be a 1-D POINT_DTYPE array, got dtype {self.points.dtype!r} '
+                f'with shape {self.points.shape!r}'
+            )
+            raise PointCloudError(msg)
+
+    def __len__(self) -> int:
+        """Return the number of points."""
+        return int(self.points.shape[0])
+
+    @property
+    def stamp_s(self) -> float:
+        """Frame stamp [s since the epoch] as float64."""
+        return self.stamp_ns * 1e-9
+
+    def xyz(self) -> npt.NDArray[np.float64]:
+        """Return the coordinates as an (N, 3) float64 array [m]."""
+        return np.stack(
+            [self.points['x'], self.points['y'], self.points['z']], axis=1,
+        ).astype(np.float64)
+
+    def point_times_s(self) -> npt.NDArray[np.float64]:
+        """Return absolute per-point times [s since the epoch] as float64."""
+        return self.stamp_s + self.points['time'].astype(np.float64)
+
+
+def _first_field(points: npt.NDArray[np.void], candidates: tuple[str, ...]) -> str | None:
+    names = points.dtype.names or ()
+    return next((name for name in candidates if name in names), None)
+
+
+def _scalar_field(points: npt.NDArray[np.void], name: str) -> npt.NDArray[np.generic]:
+    values = points[name]
+    if values.ndim > 1:
+        # A sub-array field (PointField count > 1): use its first element.
+        values = values.reshape(values.shape[0], -1)[:, 0]
+    return values
+
+
+def to_point_frame(points: npt.NDArray[np.void]) -> tuple[npt.NDArray[np.void], int]:
+    """Convert any structured point array into a 1-D ``POINT_DTYPE`` array.
+
+    Fields are taken by name: x, y, z (required); intensity from ``intensity``,
+    ``reflectivity`` or ``i``; ring from ``ring``, ``line`` or ``channel``; time from
+    ``time``, ``t``, ``timestamp`` or ``offset_time``. Integer time fields are taken as
+    nanoseconds (Ouster ``t``, Livox ``offset_time``), floating ones as seconds; both are
+    assumed relative to the frame stamp. Missing fields are filled with 0. Organised
+    (2-D) arrays are flattened row by row. Rows with a non-finite x, y or z are dropped.
+
+    Args:
+        points: Structured array with at least x, y and z fields.
+
+    Returns:
+        The converted points and the number of rows dropped for non-finite coordinates.
+
+    Raises:
+        PointCloudError: If the array is not structured or lacks x, y or z.
+
+    """
+    names = points.dtype.names
+    if names is None:
+        msg = f'Expected a structured point array, got dtype {points.dtype!r}'
+        raise PointCloudError(msg)
+    if missing := [axis for axis in ('x', 'y', 'z') if axis not in names]:
+        msg = f'Point array lacks field(s) {missing!r}; it has {list(names)!r}'
+        raise PointCloudError(msg)
+    flat = points.reshape(-1)
+    out = np.zeros(flat.shape[0], dtype=POINT_DTYPE)
+    for axis in ('x', 'y', 'z'):
+        out[axis] = _scalar_field(flat, axis)
+    if (name := _first_field(flat, INTENSITY_FIELDS)) is not None:
+        out['intensity'] = _scalar_field(flat, name)
+    if (name := _first_field(flat, RING_FIELDS)) is not None:
+        out['ring'] = _scalar_field(flat, name)
+    if (name := _first_field(flat, TIME_FIELDS)) is not None:
+        times = _scalar_field(flat, name)
+        if np.issubdtype(times.dtype, np.integer):
+            out['time'] = times.astype(np.float64) * 1e-9
+        else:
+            out['time'] = times
+    finite = np.isfinite(out['x']) & np.isfinite(out['y']) & np.isfinite(out['z'])
+    dropped = int(finite.size - np.count_nonzero(finite))
+    if dropped:
+        out = out[finite]
+    return out, dropped

@@ -1,0 +1,72 @@
+"""Fixtures shared by the tests that run the graph: a bag of a flat road seen from 2 m up, and
+the environment a child process of the graph gets."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURES = ROOT / 'test' / 'fixtures'
+START_NS = 1_780_000_000_000_000_000
+
+
+def ground_frame_points(rng: np.random.Generator, count: int = 20_000) -> np.ndarray:
+    """A flat ground 2 m below a level sensor, in the sensor frame, with 2 cm of noise."""
+    from lidar_fhwa.io import POINT_DTYPE
+
+    points = np.zeros(count, dtype=POINT_DTYPE)
+    radius = rng.uniform(3.0, 40.0, count)
+    azimuth = rng.uniform(-np.pi, np.pi, count)
+    points['x'], points['y'] = radius * np.cos(azimuth), radius * np.sin(azimuth)
+    points['z'] = -2.0 + rng.normal(0.0, 0.02, count)
+    points['intensity'] = rng.uniform(0, 100, count)
+    points['ring'] = rng.integers(0, 32, count)
+    points['time'] = ((azimuth + np.pi) / (2 * np.pi) * 0.1).astype(np.float32)
+    return points
+
+
+def write_ground_bag(path: Path, frames: int, *, storage: str = 'mcap') -> Path:
+    from lidar_fhwa.io import Frame, write_point_bag
+
+    rng = np.random.default_rng(7)
+    write_point_bag(path, (Frame(START_NS + i * 100_000_000, ground_frame_points(rng), 'velodyne')
+                           for i in range(frames)), storage=storage)
+    return path
+
+
+@pytest.fixture
+def ground_bag(tmp_path: Path) -> Path:
+    """30 frames at 10 Hz of a flat road."""
+    return write_ground_bag(tmp_path / 'ground_bag', 30)
+
+
+@pytest.fixture
+def make_ground_bag() -> Callable[..., Path]:
+    """`make_ground_bag(path, frames, storage=...)`: a bag of a flat road."""
+    return write_ground_bag
+
+
+@pytest.fixture
+def graph_env() -> dict[str, str]:
+    """The environment of `./lidar-fhwa`, plus the test fixture nodes on PYTHONPATH."""
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join([str(ROOT), str(FIXTURES), env.get('PYTHONPATH', '')])
+    return env
+
+
+@pytest.fixture
+def run_cli(graph_env: dict[str, str]) -> Callable[..., subprocess.CompletedProcess[str]]:
+    """Run `lidar-fhwa ARGS...` in the prepared environment and capture its output."""
+
+    def run(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, '-m', 'lidar_fhwa.cli', *args], cwd=ROOT,
+                              env=graph_env, capture_output=True, text=True, timeout=timeout)
+
+    return run

@@ -1,0 +1,81 @@
+"""The replay graph end to end: separate processes over Fast DDS, as `lidar-fhwa replay` runs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+REAL = Path(__file__).resolve().parents[3] / 'shared' / 'data' / 'real'
+VEHICLE_KEYS = {'id', 't_first', 't_last', 't_pass', 'direction', 'lateral_m', 'speed_mps',
+                'length_m', 'width_m', 'height_m', 'fhwa_class', 'class_scores', 'axle_count',
+                'axle_spacings_m', 'frames_used', 'reconstruction_rmse_m', 'carriage'}
+
+
+def check_schema(report: dict) -> None:
+    assert set(report) == {'source', 'frames', 'frames_dropped', 'duration_s', 'errors',
+                           'vehicles'}
+    assert isinstance(report['errors'], list)
+    for vehicle in report['vehicles']:
+        assert set(vehicle) == VEHICLE_KEYS
+
+
+def test_replay_of_the_real_nebula_bag_reports_its_five_scans(run_cli, tmp_path: Path) -> None:
+    report_path = tmp_path / 'report.json'
+    done = run_cli('replay', str(REAL / 'vlp32c_nebula_bag'), '--report', str(report_path))
+    assert done.returncode == 0, done.stdout + done.stderr
+    report = json.loads(report_path.read_text())
+    check_schema(report)
+    assert report['frames'] == 5
+    assert report['frames_dropped'] == 0
+    assert 0.3 < report['duration_s'] < 0.5  # five scans 0.1 s apart
+    assert 'vlp32c_nebula_bag: 5 frames, 0 dropped' in done.stdout
+    assert 'graph ok' in done.stdout
+
+
+@pytest.mark.parametrize('in_process', [False, True], ids=['processes', 'one-process'])
+def test_replay_as_fast_as_the_consumer_loses_no_frame(
+    run_cli, ground_bag: Path, tmp_path: Path, in_process: bool
+) -> None:
+    script = tmp_path / 'with_listener.yaml'
+    script.write_text(
+        'description: replay with a consumer that acknowledges frames\n'
+        'nodes:\n'
+        '  - {name: ingest, entry: lidar_fhwa.nodes.ingest, params: [config/ingest.yaml],'
+        ' source: true}\n'
+        '  - {name: points_listener, entry: nodes.points_listener}\n'
+        '  - {name: recorder, entry: lidar_fhwa.nodes.recorder, params: [config/recorder.yaml]}\n')
+    report = tmp_path / 'report.json'
+    args = ['launch', str(script), '-p', f'ingest.sources=["bag:{ground_bag}"]',
+            '-p', 'ingest.rate=0.0', '-p', 'ingest.required_subscribers=1',
+            '-p', f'recorder.report_path={report}',
+            '-p', f'recorder.records_path={tmp_path / "records.jsonl"}']
+    done = run_cli(*args, *(['--in-process'] if in_process else []))
+    assert done.returncode == 0, done.stdout + done.stderr
+    got = [line for line in done.stdout.splitlines() if 'got ' in line]
+    assert len(got) == 30, done.stdout
+    assert all(line.endswith(' road') for line in got)
+    assert json.loads(report.read_text())['frames'] == 30
+
+
+def test_replay_of_a_missing_bag_is_one_clear_error(run_cli, tmp_path: Path) -> None:
+    done = run_cli('replay', str(tmp_path / 'nowhere'))
+    assert done.returncode == 1
+    assert done.stderr.strip().splitlines() == [f'lidar-fhwa: no such bag or pcap: {tmp_path}/nowhere']
+
+
+def test_replay_of_a_truncated_bag_reports_the_error_without_a_crash(
+    run_cli, make_ground_bag, tmp_path: Path
+) -> None:
+    bag = make_ground_bag(tmp_path / 'cut', 10, storage='sqlite3')
+    db3 = next(bag.glob('*.db3'))
+    db3.write_bytes(db3.read_bytes()[: db3.stat().st_size // 2])
+    report_path = tmp_path / 'report.json'
+    done = run_cli('replay', str(bag), '--report', str(report_path))
+    report = json.loads(report_path.read_text())
+    check_schema(report)
+    assert report['frames'] == 0
+    assert any('source failed' in e for e in report['errors']), report['errors']
+    assert 'Traceback' not in done.stdout + done.stderr
+    assert done.returncode == 1
