@@ -212,7 +212,11 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    args, unknown = parser().parse_known_args(argv)
+    if args.command == 'test':
+        args.pytest_args = unknown + args.pytest_args  # pytest's own options pass through
+    elif unknown:
+        parser().error(f'unrecognized arguments: {" ".join(unknown)}')
     try:
         return int(args.func(args))
     except UserError as error:

@@ -13,6 +13,7 @@ import threading
 from collections.abc import Mapping, Sequence
 
 import rclpy
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
@@ -42,7 +43,7 @@ def run_in_process(script: LaunchScript, overrides: Mapping[str, Sequence[str]])
             items = list(overrides.get(ALL_NODES, ())) + list(overrides.get(spec.name, ()))
             try:
                 node = node_class(cli_args=node_cli_args(spec.name, spec.params, items))
-            except ParameterValueError as error:
+            except (ParameterValueError, ParameterException, NameValidationException) as error:
                 print(f'[{spec.name}] bad parameter: {error}', flush=True)
                 return 2
             nodes.append(node)

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import rclpy
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
@@ -34,6 +35,14 @@ SENSOR_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=5,
     reliability=qos_profile_sensor_data.reliability,
     durability=qos_profile_sensor_data.durability,
+)
+# Road-frame points: reliable, keep last 5. Measured here (Fast DDS, two processes on one
+# host, 20 PointCloud2 at 10 Hz): a 1.3 MB VLP-32C frame sent best effort reached the other
+# process 4 times in 20, reliable 20 in 20. A best-effort subscriber (RViz, a field tool)
+# still matches a reliable publisher.
+POINTS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=5,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
 )
 # Per-vehicle results: reliable, transient local, deep enough that a late recorder misses none.
 VEHICLE_QOS = QoSProfile(
@@ -93,7 +102,9 @@ def run_node(node_class: type[StageNode], args: list[str] | None = None) -> int:
     try:
         try:
             node = node_class()
-        except ParameterValueError as error:
+        except (ParameterValueError, ParameterException, NameValidationException) as error:
+            # A wrong value or type (`rate:=2` where a double is declared) is the operator's
+            # mistake: one clear line, and an exit code a restart will not mend.
             print(f'[{node_class.__name__}] bad parameter: {error}', file=sys.stderr)
             return 2
         executor = SingleThreadedExecutor()

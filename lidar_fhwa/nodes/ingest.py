@@ -33,7 +33,7 @@ from lidar_fhwa.io.sources import (
     open_live_source,
     parse_source,
 )
-from lidar_fhwa.nodes.base import SENSOR_QOS, STATUS_QOS, ParameterValueError, StageNode, run_node
+from lidar_fhwa.nodes.base import POINTS_QOS, SENSOR_QOS, STATUS_QOS, ParameterValueError, StageNode, run_node
 
 POINTS_TOPIC = '/lidar_fhwa/points'
 CONSUMED_TOPIC = '/lidar_fhwa/points/consumed'
@@ -73,7 +73,7 @@ class IngestNode(StageNode):
         self._first_ns: int | None = None
         self._last_ns: int | None = None
         self._latency_s: list[float] = []
-        self._points_pub = self.create_publisher(PointCloud2, POINTS_TOPIC, SENSOR_QOS)
+        self._points_pub = self.create_publisher(PointCloud2, POINTS_TOPIC, POINTS_QOS)
         self._status_pub = self.create_publisher(StreamStatus, STATUS_TOPIC, STATUS_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(Header, CONSUMED_TOPIC, self._on_consumed, 50)
@@ -256,8 +256,11 @@ class IngestNode(StageNode):
                 if self._stop.is_set() or not self._acked.wait(timeout=5.0):
                     if self._stop.is_set() or not self.count_publishers(CONSUMED_TOPIC):
                         return
-                    self.get_logger().warn(
-                        f'consumer has not acknowledged frame {self._consumed + 1} for 5 s')
+                    # A consumer that restarted lost what it held; resynchronise, and count.
+                    lost = self.published - self._consumed
+                    self.drops.add('not acknowledged by the consumer within 5 s', lost)
+                    self.get_logger().warn(f'{lost} frames not acknowledged within 5 s')
+                    self._consumed = self.published
 
     def _on_consumed(self, _msg: Header) -> None:
         with self._acked:

@@ -55,7 +55,7 @@ def test_replay_as_fast_as_the_consumer_loses_no_frame(
     assert done.returncode == 0, done.stdout + done.stderr
     got = [line for line in done.stdout.splitlines() if 'got ' in line]
     assert len(got) == 30, done.stdout
-    assert all(line.endswith(' road') for line in got)
+    assert all(line.split()[-2] == 'road' for line in got), got[:3]
     assert json.loads(report.read_text())['frames'] == 30
 
 
@@ -79,3 +79,14 @@ def test_replay_of_a_truncated_bag_reports_the_error_without_a_crash(
     assert any('source failed' in e for e in report['errors']), report['errors']
     assert 'Traceback' not in done.stdout + done.stderr
     assert done.returncode == 1
+
+
+def test_demo_prints_its_table_and_writes_a_report_of_the_schema(run_cli, tmp_path: Path) -> None:
+    report_path = tmp_path / 'demo.json'
+    done = run_cli('demo', '--report', str(report_path))
+    assert done.returncode == 0, done.stdout + done.stderr
+    report = json.loads(report_path.read_text())
+    check_schema(report)
+    assert report['frames'] == 20 and report['frames_dropped'] == 0
+    assert 'sample_roadside: 20 frames, 0 dropped' in done.stdout
+    assert 'auto-calibrated: sensor 2.00 m above the ground' in done.stdout

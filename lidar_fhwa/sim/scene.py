@@ -1,0 +1,214 @@
+"""A road scene for ray casting: static background plus moving vehicles (Open3D).
+
+Everything is in the road frame (x along the direction of travel, z up, origin on the
+ground below the sensor). Each vehicle has its own ``RaycastingScene`` holding its mesh
+about its own origin; a ray is cast against it after moving the ray's origin into the
+vehicle's frame *at that ray's firing time*, so vehicles move during a sweep exactly. The
+nearest hit among background and vehicles wins.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import open3d as o3d
+
+from .errors import SimConfigError
+from .mesh import Mesh, box_mesh, cylinder_mesh, quad_mesh
+from .vehicles import Vehicle
+
+BACKGROUND_LABEL = -1
+"""Ground-truth label of points on the static background."""
+
+
+@dataclass(frozen=True)
+class StaticObject:
+    """A background mesh with its reflectivity (0..1)."""
+
+    name: str
+    mesh: Mesh
+    reflectivity: float
+
+
+@dataclass(frozen=True)
+class Hits:
+    """First hit of each ray.
+
+    Attributes:
+        range_m: (N,) distance along the unit ray [m]; ``inf`` where nothing was hit.
+        cos_incidence: (N,) |cos| of the angle between ray and surface normal (0 if no hit).
+        reflectivity: (N,) reflectivity of the surface hit (0 if no hit).
+        label: (N,) int32 vehicle id, or ``BACKGROUND_LABEL`` (also where nothing was hit).
+
+    """
+
+    range_m: npt.NDArray[np.float64]
+    cos_incidence: npt.NDArray[np.float64]
+    reflectivity: npt.NDArray[np.float64]
+    label: npt.NDArray[np.int32]
+
+
+def _add(scene: o3d.t.geometry.RaycastingScene, mesh: Mesh) -> int:
+    return int(scene.add_triangles(o3d.core.Tensor(mesh.vertices),
+                                   o3d.core.Tensor(mesh.triangles)))
+
+
+def _cast(
+    scene: o3d.t.geometry.RaycastingScene,
+    origins: npt.NDArray[np.float64],
+    directions: npt.NDArray[np.float64],
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+    rays = np.concatenate([origins, directions], axis=1).astype(np.float32)
+    result = scene.cast_rays(o3d.core.Tensor(rays))
+    t_hit = result['t_hit'].numpy().astype(np.float64)
+    normals = result['primitive_normals'].numpy().astype(np.float64)
+    cos_incidence = np.abs(np.einsum('ij,ij->i', normals, directions))
+    geometry = result['geometry_ids'].numpy().astype(np.int64)
+    geometry[~np.isfinite(t_hit)] = -1
+    return t_hit, cos_incidence, geometry
+
+
+class RoadScene:
+    """Static background and vehicles, ready to cast rays against."""
+
+    def __init__(self, background: Sequence[StaticObject], vehicles: Sequence[Vehicle]) -> None:
+        """Build one ray-casting scene for the background and one per vehicle.
+
+        Raises:
+            SimConfigError: If vehicle ids repeat.
+
+        """
+        ids = [v.vehicle_id for v in vehicles]
+        if len(set(ids)) != len(ids):
+            msg = f'Vehicle ids must be unique, got {ids!r}'
+            raise SimConfigError(msg)
+        self.background = tuple(background)
+        self.vehicles = tuple(vehicles)
+        self._static = o3d.t.geometry.RaycastingScene()
+        self._static_reflectivity = self._reflectivity_table(
+            [(_add(self._static, obj.mesh), obj.reflectivity) for obj in self.background])
+        self._moving = []
+        for vehicle in self.vehicles:
+            scene = o3d.t.geometry.RaycastingScene()
+            body, wheels = vehicle.parts()
+            table = self._reflectivity_table([(_add(scene, body), 0.6), (_add(scene, wheels), 0.1)])
+            self._moving.append((vehicle, scene, table))
+
+    @staticmethod
+    def _reflectivity_table(pairs: list[tuple[int, float]]) -> npt.NDArray[np.float64]:
+        # Indexed by geometry id; the last entry (index -1) serves rays that hit nothing.
+        table = np.zeros(max((gid for gid, _ in pairs), default=-1) + 2)
+        for gid, reflectivity in pairs:
+            table[gid] = reflectivity
+        return table
+
+    def cast(
+        self,
+        origins: npt.NDArray[np.float64],
+        directions: npt.NDArray[np.float64],
+        time_s: npt.NDArray[np.float64],
+    ) -> Hits:
+        """Cast rays fired at scene times ``time_s`` and return each ray's first hit.
+
+        Args:
+            origins: (N, 3) ray origins in the road frame [m].
+            directions: (N, 3) unit ray directions in the road frame.
+            time_s: (N,) firing time of each ray [s on the scene clock].
+
+        Raises:
+            SimConfigError: If the shapes disagree.
+
+        """
+        n = origins.shape[0]
+        if origins.shape != (n, 3) or directions.shape != (n, 3) or time_s.shape != (n,):
+            msg = (
+                f'Expected origins (N, 3), directions (N, 3), time_s (N,), got '
+                f'{origins.shape!r}, {directions.shape!r}, {time_s.shape!r}'
+            )
+            raise SimConfigError(msg)
+        range_m, cos_incidence, geometry = _cast(self._static, origins, directions)
+        reflectivity = self._static_reflectivity[geometry]
+        label = np.full(n, BACKGROUND_LABEL, dtype=np.int32)
+        for vehicle, scene, table in self._moving:
+            local_origins = origins - vehicle.position_at(time_s)
+            t_hit, cos_v, geometry = _cast(scene, local_origins, directions)
+            nearer = t_hit < range_m
+            range_m[nearer] = t_hit[nearer]
+            cos_incidence[nearer] = cos_v[nearer]
+            reflectivity[nearer] = table[geometry[nearer]]
+            label[nearer] = vehicle.vehicle_id
+        hit = np.isfinite(range_m)
+        cos_incidence[~hit] = 0.0
+        return Hits(range_m, cos_incidence, reflectivity, label)
+
+
+def flat_ground(
+    x_range_m: tuple[float, float] = (-40.0, 40.0),
+    y_range_m: tuple[float, float] = (-20.0, 20.0),
+    reflectivity: float = 0.3,
+) -> StaticObject:
+    """A flat ground patch at z = 0: rays that miss it return nothing."""
+    (x0, x1), (y0, y1) = x_range_m, y_range_m
+    return StaticObject('ground', quad_mesh([(x0, y0, 0), (x1, y0, 0), (x1, y1, 0), (x0, y1, 0)]),
+                        reflectivity)
+
+
+@dataclass(frozen=True)
+class RoadsideLayout:
+    """Where the background of :func:`roadside_background` goes (road frame) [m]."""
+
+    x_range_m: tuple[float, float] = (-40.0, 40.0)
+    y_range_m: tuple[float, float] = (-20.0, 20.0)
+    lane_centers_y_m: tuple[float, ...] = (5.0, 8.5)
+    lane_width_m: float = 3.5
+    marking_width_m: float = 0.15
+    barrier_x_range_m: tuple[float, float] = (-10.0, 10.0)
+    building_x_range_m: tuple[float, float] = (12.0, 24.0)
+    building_y_m: float = 18.0
+    """Road y of the building's face (it faces the sensor)."""
+    building_height_m: float = 5.0
+
+
+def _building_corner(lay: RoadsideLayout, upper: int) -> tuple[float, float, float]:
+    # A 0.3 m thick slab behind the face, on the side away from the sensor (y = 0).
+    depth = 0.3 if lay.building_y_m > 0 else -0.3
+    ys = sorted((lay.building_y_m, lay.building_y_m + depth))
+    return (lay.building_x_range_m[upper], ys[upper], lay.building_height_m * upper)
+
+
+def roadside_background(layout: RoadsideLayout | None = None) -> list[StaticObject]:
+    """A roadside site: ground with lanes and markings, poles, a sign, a barrier, a building.
+
+    The ground is split into strips across y so lane markings (brighter) and asphalt
+    (darker) differ in intensity without coplanar triangles.
+    """
+    lay = layout or RoadsideLayout()
+    (x0, x1), (y0, y1) = lay.x_range_m, lay.y_range_m
+    half_lane, half_mark = lay.lane_width_m / 2, lay.marking_width_m / 2
+    edges = sorted({c + side * half_lane for c in lay.lane_centers_y_m for side in (-1, 1)})
+    marks = [(e - half_mark, e + half_mark) for e in edges]
+    road = (edges[0] - half_mark, edges[-1] + half_mark)
+    strips = [(y0, road[0], 0.35, 'verge'), (road[1], y1, 0.35, 'verge')]
+    strips += [(a, b, 0.8, 'marking') for a, b in marks]
+    strips += [(a[1], b[0], 0.12, 'asphalt') for a, b in itertools.pairwise(marks)]
+    objects = [
+        StaticObject(name, quad_mesh([(x0, a, 0), (x1, a, 0), (x1, b, 0), (x0, b, 0)]), refl)
+        for a, b, refl, name in strips
+    ]
+    far = road[1] + 1.0
+    objects += [
+        StaticObject('pole', cylinder_mesh((x, y, 3.0), 0.1, 6.0), 0.5)
+        for x, y in ((-25.0, 2.0), (20.0, 2.0), (-10.0, far), (25.0, far))
+    ]
+    objects += [
+        StaticObject('sign_post', cylinder_mesh((-30.0, far, 1.5), 0.05, 3.0), 0.5),
+        StaticObject('sign', box_mesh((-31.0, far - 0.02, 2.0), (-29.0, far + 0.02, 3.0)), 0.95),
+        StaticObject('barrier', box_mesh((lay.barrier_x_range_m[0], far - 0.3, 0.0),
+                                         (lay.barrier_x_range_m[1], far + 0.3, 0.8)), 0.4),
+        StaticObject('building', box_mesh(_building_corner(lay, 0), _building_corner(lay, 1)), 0.45),
+    ]
+    return objects

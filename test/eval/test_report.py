@@ -1,0 +1,69 @@
+"""The replay report from the recorder's records."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from lidar_fhwa.eval.report import (
+    RecordLog,
+    ReportError,
+    build_report,
+    format_vehicle_table,
+    read_records,
+    write_report,
+)
+
+STREAM = {'kind': 'stream', 'source': 'bag:x', 'frames': 12, 'frames_dropped': 1,
+          'finished': True, 't_first': 100.0, 't_last': 101.1, 'errors': ['1 x empty frame']}
+OBS = {'kind': 'observation', 'track_id': 4, 't_first': 100.2, 't_last': 100.9, 't_pass': 100.5,
+       'direction': 1, 'lateral_m': 4.2, 'speed_mps': 12.5, 'length_m': 4.4, 'width_m': 1.8,
+       'height_m': 1.5, 'frames': 7}
+
+
+def test_a_vehicle_seen_only_by_tracking_has_later_fields_null() -> None:
+    report = build_report([STREAM, OBS], source='unused')
+    assert report['frames'] == 12 and report['frames_dropped'] == 1
+    assert report['duration_s'] == pytest.approx(1.1)
+    (vehicle,) = report['vehicles']
+    assert vehicle['id'] == 4 and vehicle['speed_mps'] == 12.5 and vehicle['frames_used'] == 7
+    assert vehicle['fhwa_class'] is None and vehicle['carriage'] is None
+    assert vehicle['class_scores'] == {} and vehicle['axle_spacings_m'] == []
+
+
+def test_later_stages_fill_their_fields_and_the_model_dimensions_win() -> None:
+    model = {'kind': 'model', 'track_id': 4, 'frames_used': 6, 'rmse_m': 0.02,
+             'length_m': 4.6, 'width_m': 1.8, 'height_m': 1.5}
+    cls = {'kind': 'classification', 'track_id': 4, 'fhwa_class': 2, 'class_scores': {'2': 0.9},
+           'axle_count': 2, 'axle_spacings_m': [2.7]}
+    (vehicle,) = build_report([STREAM, OBS, model, cls], source='')['vehicles']
+    assert vehicle['length_m'] == 4.6 and vehicle['frames_used'] == 6
+    assert vehicle['fhwa_class'] == 2 and vehicle['axle_spacings_m'] == [2.7]
+    assert 'bag:x: 12 frames, 1 dropped' in format_vehicle_table(build_report([STREAM, OBS], source=''))
+
+
+def test_records_survive_a_torn_last_line(tmp_path: Path) -> None:
+    log = RecordLog(tmp_path / 'r.jsonl')
+    log.append(OBS)
+    log.close()
+    with (tmp_path / 'r.jsonl').open('a') as out:
+        out.write('{"kind": "obs')  # a crash mid-write
+    assert list(read_records(tmp_path / 'r.jsonl')) == [OBS]
+
+
+def test_a_corrupt_record_in_the_middle_is_an_error_naming_the_line(tmp_path: Path) -> None:
+    (tmp_path / 'r.jsonl').write_text(json.dumps(OBS) + '\nnot json\n')
+    with pytest.raises(ReportError, match=r'r.jsonl:2'):
+        list(read_records(tmp_path / 'r.jsonl'))
+
+
+def test_an_unknown_record_kind_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ReportError, match="'wrong'"):
+        RecordLog(tmp_path / 'r.jsonl').append({'kind': 'wrong'})
+
+
+def test_write_report_leaves_no_partial_file(tmp_path: Path) -> None:
+    write_report(build_report([STREAM], source=''), tmp_path / 'report.json')
+    assert [p.name for p in tmp_path.iterdir()] == ['report.json']
