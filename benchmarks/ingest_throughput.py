@@ -72,7 +72,8 @@ def bench_bag(bag: Path, frames: int) -> tuple[float, float]:
     ours = (time.perf_counter() - start) / count
     start = time.perf_counter()
     with AnyReader([bag]) as reader:
-        count = sum(1 for conn, _, raw in reader.messages() if reader.deserialize(raw, conn.msgtype))
+        count = sum(1 for conn, _, raw in reader.messages()
+                    if reader.deserialize(raw, conn.msgtype))
     peer = (time.perf_counter() - start) / count
     return ours, peer
 
@@ -144,7 +145,8 @@ def bench_node(bag: Path, frames: int) -> float:
         done = subprocess.run(
             [sys.executable, '-m', 'lidar_fhwa.cli', 'launch', str(script),
              '-p', f'ingest.sources=["bag:{bag}"]', '-p', 'ingest.rate=0.0',
-             '-p', 'ingest.required_subscribers=1', '-p', 'ingest.extrinsics=[0.0,0.0,2.0,0.0,0.0,0.0]'],
+             '-p', 'ingest.required_subscribers=1',
+             '-p', 'ingest.extrinsics=[0.0,0.0,2.0,0.0,0.0,0.0]'],
             cwd=ROOT, env=env, capture_output=True, text=True)
     if done.returncode:
         raise SystemExit(f'the replay failed:\n{done.stdout}{done.stderr}')

@@ -48,7 +48,7 @@ def run_in_process(script: LaunchScript, overrides: Mapping[str, Sequence[str]])
                 return 2
             nodes.append(node)
             executor.add_node(node)
-        sources = [n for n, s in zip(nodes, script.nodes) if s.source]
+        sources = [n for n, s in zip(nodes, script.nodes, strict=True) if s.source]
         while not stop.is_set() and not (sources and all(n.finished.is_set() for n in sources)):
             executor.spin_once(timeout_sec=0.1)
         for node in nodes:

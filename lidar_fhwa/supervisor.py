@@ -60,7 +60,7 @@ class SupervisorError(ValueError):
     """The supervisor was given invalid settings or could not start a node."""
 
 
-class NodeState(str, enum.Enum):
+class NodeState(enum.StrEnum):
     """Where a node stands; the last six are final."""
 
     RUNNING = "running"

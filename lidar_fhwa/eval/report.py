@@ -152,7 +152,7 @@ def format_vehicle_table(report: dict[str, Any]) -> str:
     widths = [max([len(c)] + [len(r[i]) for r in rows]) for i, c in enumerate(columns)]
     lines = [head]
     if rows:
-        lines.append('  '.join(c.rjust(w) for c, w in zip(columns, widths)))
-        lines += ['  '.join(x.rjust(w) for x, w in zip(r, widths)) for r in rows]
+        lines.append('  '.join(c.rjust(w) for c, w in zip(columns, widths, strict=True)))
+        lines += ['  '.join(x.rjust(w) for x, w in zip(r, widths, strict=True)) for r in rows]
     lines += [f'error: {e}' for e in report['errors']]
     return '\n'.join(lines)

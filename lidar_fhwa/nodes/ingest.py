@@ -16,7 +16,13 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
 from lidar_fhwa.core.errors import CoreError
-from lidar_fhwa.core.ingest import DropCounter, FrameMerger, PacingConfig, ReplayClock, points_to_road
+from lidar_fhwa.core.ingest import (
+    DropCounter,
+    FrameMerger,
+    PacingConfig,
+    ReplayClock,
+    points_to_road,
+)
 from lidar_fhwa.core.road_frame import Extrinsics, fit_ground_plane, road_from_ground
 from lidar_fhwa.io import (
     Frame,
@@ -33,7 +39,14 @@ from lidar_fhwa.io.sources import (
     open_live_source,
     parse_source,
 )
-from lidar_fhwa.nodes.base import POINTS_QOS, SENSOR_QOS, STATUS_QOS, ParameterValueError, StageNode, run_node
+from lidar_fhwa.nodes.base import (
+    POINTS_QOS,
+    SENSOR_QOS,
+    STATUS_QOS,
+    ParameterValueError,
+    StageNode,
+    run_node,
+)
 
 POINTS_TOPIC = '/lidar_fhwa/points'
 CONSUMED_TOPIC = '/lidar_fhwa/points/consumed'

@@ -38,7 +38,8 @@ class Mesh:
         self, rotation: npt.NDArray[np.float64], translation: Sequence[float],
     ) -> Mesh:
         """Return the mesh with ``R @ v + t`` applied to each vertex."""
-        vertices = self.vertices.astype(np.float64) @ np.asarray(rotation).T + np.asarray(translation)
+        rotated = self.vertices.astype(np.float64) @ np.asarray(rotation).T
+        vertices = rotated + np.asarray(translation)
         return Mesh(vertices.astype(np.float32), self.triangles)
 
 

@@ -209,6 +209,7 @@ def roadside_background(layout: RoadsideLayout | None = None) -> list[StaticObje
         StaticObject('sign', box_mesh((-31.0, far - 0.02, 2.0), (-29.0, far + 0.02, 3.0)), 0.95),
         StaticObject('barrier', box_mesh((lay.barrier_x_range_m[0], far - 0.3, 0.0),
                                          (lay.barrier_x_range_m[1], far + 0.3, 0.8)), 0.4),
-        StaticObject('building', box_mesh(_building_corner(lay, 0), _building_corner(lay, 1)), 0.45),
+        StaticObject('building',
+                     box_mesh(_building_corner(lay, 0), _building_corner(lay, 1)), 0.45),
     ]
     return objects

@@ -42,7 +42,8 @@ class LaserCalibration:
 
     def __post_init__(self) -> None:
         """Check the shapes once."""
-        if self.elevation_rad.ndim != 1 or self.elevation_rad.shape != self.azimuth_offset_rad.shape:
+        shape = self.elevation_rad.shape
+        if self.elevation_rad.ndim != 1 or shape != self.azimuth_offset_rad.shape:
             msg = (
                 f'Calibration arrays must be equal 1-D shapes, got {self.elevation_rad.shape!r} '
                 f'and {self.azimuth_offset_rad.shape!r}'

@@ -41,7 +41,8 @@ def test_later_stages_fill_their_fields_and_the_model_dimensions_win() -> None:
     (vehicle,) = build_report([STREAM, OBS, model, cls], source='')['vehicles']
     assert vehicle['length_m'] == 4.6 and vehicle['frames_used'] == 6
     assert vehicle['fhwa_class'] == 2 and vehicle['axle_spacings_m'] == [2.7]
-    assert 'bag:x: 12 frames, 1 dropped' in format_vehicle_table(build_report([STREAM, OBS], source=''))
+    table = format_vehicle_table(build_report([STREAM, OBS], source=''))
+    assert 'bag:x: 12 frames, 1 dropped' in table
 
 
 def test_records_survive_a_torn_last_line(tmp_path: Path) -> None:

@@ -62,7 +62,8 @@ def test_replay_as_fast_as_the_consumer_loses_no_frame(
 def test_replay_of_a_missing_bag_is_one_clear_error(run_cli, tmp_path: Path) -> None:
     done = run_cli('replay', str(tmp_path / 'nowhere'))
     assert done.returncode == 1
-    assert done.stderr.strip().splitlines() == [f'lidar-fhwa: no such bag or pcap: {tmp_path}/nowhere']
+    expected = f'lidar-fhwa: no such bag or pcap: {tmp_path}/nowhere'
+    assert done.stderr.strip().splitlines() == [expected]
 
 
 def test_replay_of_a_truncated_bag_reports_the_error_without_a_crash(
