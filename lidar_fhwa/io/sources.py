@@ -13,7 +13,6 @@ A live topic is no object here: the node subscribes to it and converts each mess
 from __future__ import annotations
 
 import select
-import socket
 import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
@@ -21,10 +20,10 @@ from pathlib import Path
 from typing import Protocol
 
 from .bags import open_point_source
-from .errors import IngestConfigError, PacketError
+from .errors import IngestConfigError
 from .frame import Frame
 from .livox import LivoxFrameAssembler
-from .velodyne import VelodyneConfig, VelodyneUdpReceiver, read_velodyne_pcap
+from .velodyne import VelodyneConfig, VelodyneUdpReceiver, bind_udp, read_velodyne_pcap
 
 SOURCE_KINDS = ('bag', 'pcap', 'velodyne_udp', 'livox_udp', 'topic')
 
@@ -96,14 +95,7 @@ class LivoxUdpReceiver:
 
     def __init__(self, host: str, port: int, frame_period_s: float = 0.1) -> None:
         self.assembler = LivoxFrameAssembler(frame_period_s=frame_period_s)
-        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._socket.bind((host, port))
-        except OSError as err:
-            self._socket.close()
-            msg = f'Cannot bind UDP {host!r}:{port!r}: {err}'
-            raise PacketError(msg) from err
-        self._socket.setblocking(False)
+        self._socket = bind_udp(host, port)
 
     @property
     def port(self) -> int:

@@ -98,6 +98,20 @@ class VelodyneConfig:
         return config
 
 
+def bind_udp(host: str, port: int, receive_buffer_bytes: int = 4 * 1024 * 1024) -> socket.socket:
+    """A non-blocking UDP socket bound to host:port. Raises PacketError when it cannot be."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, receive_buffer_bytes)
+        sock.bind((host, port))
+    except OSError as err:
+        sock.close()
+        msg = f'Cannot bind UDP {host!r}:{port!r}: {err}'
+        raise PacketError(msg) from err
+    sock.setblocking(False)  # noqa: FBT003
+    return sock
+
+
 def check_packet(payload: bytes, model: str | None = None) -> str | None:
     """Return why ``payload`` is not a usable Velodyne data packet, or None if it is.
 
@@ -334,15 +348,7 @@ class VelodyneUdpReceiver:
 
         """
         self.stream = VelodynePacketStream(config)
-        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, receive_buffer_bytes)
-            self._socket.bind((host, port))
-        except OSError as err:
-            self._socket.close()
-            msg = f'Cannot bind UDP {host!r}:{port!r}: {err}'
-            raise PacketError(msg) from err
-        self._socket.setblocking(False)
+        self._socket = bind_udp(host, port, receive_buffer_bytes)
 
     @property
     def port(self) -> int:
