@@ -9,7 +9,12 @@ import pytest
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from lidar_fhwa.io import POINT_DTYPE, array_to_pointcloud2, open_point_source, rosbags_message_types
+from lidar_fhwa.io import (
+    POINT_DTYPE,
+    array_to_pointcloud2,
+    open_point_source,
+    rosbags_message_types,
+)
 
 
 @pytest.mark.parametrize('storage', [StoragePlugin.SQLITE3, StoragePlugin.MCAP])
