@@ -19,6 +19,8 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 
+from lidar_fhwa.core.road_frame import Extrinsics
+
 from .errors import SimConfigError
 
 VLP32C_BLOCK_PERIOD_S = 55.296e-6
@@ -98,24 +100,12 @@ class MountingPose:
     pitch_deg: float = 0.0
     yaw_deg: float = 0.0
 
-    def rotation(self) -> npt.NDArray[np.float64]:
-        """Return ``R_road_sensor`` (3, 3)."""
-        roll, pitch, yaw = (math.radians(a) for a in (self.roll_deg, self.pitch_deg, self.yaw_deg))
-        cr, sr, cp, sp, cy, sy = (
-            math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-            math.cos(yaw), math.sin(yaw),
-        )
-        rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-        ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-        rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-        return rz @ ry @ rx
-
     def T_road_sensor(self) -> npt.NDArray[np.float64]:
         """Return the (4, 4) homogeneous transform from sensor to road coordinates."""
-        transform = np.eye(4)
-        transform[:3, :3] = self.rotation()
-        transform[2, 3] = self.height_m
-        return transform
+        return Extrinsics(
+            z_m=self.height_m, roll_rad=math.radians(self.roll_deg),
+            pitch_rad=math.radians(self.pitch_deg), yaw_rad=math.radians(self.yaw_deg),
+        ).matrix()
 
 
 @dataclass(frozen=True)
