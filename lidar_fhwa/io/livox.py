@@ -40,6 +40,7 @@ import numpy.typing as npt
 
 from .errors import PacketError
 from .frame import POINT_DTYPE, Frame
+from .udp import UdpPacketReceiver
 
 HEADER_SIZE = 36
 """Size of the SDK2 point-data packet header [bytes]."""
@@ -328,3 +329,28 @@ def frame_to_custom_msg(frame: Frame, typestore: Any, *, lidar_id: int = 0) -> A
         header=header, timebase=frame.stamp_ns, point_num=len(points), lidar_id=lidar_id,
         rsvd=np.zeros(3, dtype=np.uint8), points=points,
     )
+
+
+class LivoxUdpReceiver(UdpPacketReceiver):
+    """Livox SDK2 point-data packets from a non-blocking UDP socket, assembled into frames."""
+
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        *,
+        frame_period_s: float = 0.1,
+        receive_buffer_bytes: int = 4 * 1024 * 1024,
+    ) -> None:
+        """Bind the socket. Raises PacketError if it cannot be bound."""
+        self.assembler = LivoxFrameAssembler(frame_period_s=frame_period_s)
+        super().__init__(host, port, receive_buffer_bytes=receive_buffer_bytes)
+
+    def _feed(self, stamp_s: float, payload: bytes) -> list[Frame]:
+        del stamp_s  # Livox packets carry their own timestamp
+        return self.assembler.feed(payload)
+
+    @property
+    def dropped(self) -> Mapping[str, int]:
+        """Payloads dropped so far, by reason."""
+        return self.assembler.dropped

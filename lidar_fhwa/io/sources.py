@@ -12,8 +12,6 @@ A live topic is no object here: the node subscribes to it and converts each mess
 
 from __future__ import annotations
 
-import select
-import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,8 +20,8 @@ from typing import Protocol
 from .bags import open_point_source
 from .errors import IngestConfigError
 from .frame import Frame
-from .livox import LivoxFrameAssembler
-from .velodyne import VelodyneConfig, VelodyneUdpReceiver, bind_udp, read_velodyne_pcap
+from .livox import LivoxUdpReceiver
+from .velodyne import VelodyneConfig, VelodyneUdpReceiver, read_velodyne_pcap
 
 SOURCE_KINDS = ('bag', 'pcap', 'velodyne_udp', 'livox_udp', 'topic')
 
@@ -88,37 +86,6 @@ class LiveSource(Protocol):
     def poll(self, timeout_s: float = 0.0) -> list[Frame]: ...
 
     def close(self) -> None: ...
-
-
-class LivoxUdpReceiver:
-    """Livox SDK2 point-data packets from a non-blocking UDP socket, assembled into frames."""
-
-    def __init__(self, host: str, port: int, frame_period_s: float = 0.1) -> None:
-        self.assembler = LivoxFrameAssembler(frame_period_s=frame_period_s)
-        self._socket = bind_udp(host, port)
-
-    @property
-    def port(self) -> int:
-        return int(self._socket.getsockname()[1])
-
-    @property
-    def dropped(self) -> Mapping[str, int]:
-        return self.assembler.dropped
-
-    def poll(self, timeout_s: float = 0.0) -> list[Frame]:
-        frames: list[Frame] = []
-        readable, _, _ = select.select([self._socket], [], [], max(timeout_s, 0.0))
-        deadline = time.monotonic() + 0.05  # drain what queued, but never starve the caller
-        while readable and time.monotonic() < deadline:
-            try:
-                payload = self._socket.recv(65535)
-            except BlockingIOError:
-                break
-            frames.extend(self.assembler.feed(payload))
-        return frames
-
-    def close(self) -> None:
-        self._socket.close()
 
 
 def open_live_source(spec: SourceSpec, velodyne: VelodyneConfig) -> LiveSource:

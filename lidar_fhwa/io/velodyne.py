@@ -8,14 +8,11 @@ first point; per-point ``time`` is relative to it [s].
 
 from __future__ import annotations
 
-import select
-import socket
-import time
 from collections import Counter
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Self
+from typing import Any
 
 import dpkt
 import numpy as np
@@ -24,6 +21,7 @@ import velodyne_decoder as vd
 
 from .errors import IngestConfigError, PacketError
 from .frame import POINT_DTYPE, Frame
+from .udp import UdpPacketReceiver
 
 PACKET_SIZE = 1206
 """Size of a Velodyne data packet's UDP payload [bytes]."""
@@ -96,20 +94,6 @@ class VelodyneConfig:
         if self.model_name is not None:
             config.model = _MODELS[self.model_name]
         return config
-
-
-def bind_udp(host: str, port: int, receive_buffer_bytes: int = 4 * 1024 * 1024) -> socket.socket:
-    """A non-blocking UDP socket bound to host:port. Raises PacketError when it cannot be."""
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, receive_buffer_bytes)
-        sock.bind((host, port))
-    except OSError as err:
-        sock.close()
-        msg = f'Cannot bind UDP {host!r}:{port!r}: {err}'
-        raise PacketError(msg) from err
-    sock.setblocking(False)  # noqa: FBT003
-    return sock
 
 
 def check_packet(payload: bytes, model: str | None = None) -> str | None:
@@ -326,16 +310,12 @@ def read_velodyne_pcap(
     yield from stream.finish()
 
 
-class VelodyneUdpReceiver:
-    """Receive Velodyne data packets from a non-blocking UDP socket.
-
-    Use as a context manager or call :meth:`close`. ``port=0`` binds an ephemeral port;
-    :attr:`port` says which.
-    """
+class VelodyneUdpReceiver(UdpPacketReceiver):
+    """Velodyne data packets from a non-blocking UDP socket, decoded into frames."""
 
     def __init__(
         self,
-        host: str = '0.0.0.0',
+        host: str = '0.0.0.0',  # noqa: S104
         port: int = DATA_PORT,
         config: VelodyneConfig | None = None,
         *,
@@ -348,48 +328,16 @@ class VelodyneUdpReceiver:
 
         """
         self.stream = VelodynePacketStream(config)
-        self._socket = bind_udp(host, port, receive_buffer_bytes)
+        super().__init__(host, port, receive_buffer_bytes=receive_buffer_bytes)
 
-    @property
-    def port(self) -> int:
-        """The bound UDP port."""
-        return int(self._socket.getsockname()[1])
+    def _feed(self, stamp_s: float, payload: bytes) -> list[Frame]:
+        return self.stream.feed(stamp_s, payload)
 
     @property
     def dropped(self) -> Mapping[str, int]:
         """Payloads dropped so far, by reason."""
         return self.stream.dropped
 
-    def poll(self, timeout_s: float = 0.0) -> list[Frame]:
-        """Wait up to ``timeout_s`` [s] for data, then drain the socket.
-
-        Returns:
-            The frames completed by the packets received.
-
-        """
-        frames: list[Frame] = []
-        readable, _, _ = select.select([self._socket], [], [], max(timeout_s, 0.0))
-        if not readable:
-            return frames
-        while True:
-            try:
-                payload = self._socket.recv(65535)
-            except BlockingIOError:
-                return frames
-            frames.extend(self.stream.feed(time.time(), payload))
-
     def finish(self) -> list[Frame]:
         """Flush the partial frame held by the decoder."""
         return self.stream.finish()
-
-    def close(self) -> None:
-        """Close the socket."""
-        self._socket.close()
-
-    def __enter__(self) -> Self:
-        """Return self."""
-        return self
-
-    def __exit__(self, *_: object) -> None:
-        """Close the socket."""
-        self.close()

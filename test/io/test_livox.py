@@ -116,3 +116,26 @@ def test_custom_msg_round_trips_through_a_frame() -> None:
     for name in ('x', 'y', 'z', 'intensity', 'ring'):
         np.testing.assert_array_equal(back.points[name], frame.points[name])
     np.testing.assert_allclose(back.points['time'], frame.points['time'], atol=1e-9)
+
+
+def test_udp_receiver_assembles_frames_and_counts_foreign_payloads() -> None:
+    import socket
+    import time
+
+    from lidar_fhwa.io.livox import LivoxUdpReceiver
+
+    period_ns = 100_000_000
+    base = 17 * period_ns
+    good = [encode_livox_packet(cloud(10, seed=i), timestamp_ns=base + i * 25_000_000)
+            for i in range(9)]
+    with LivoxUdpReceiver('127.0.0.1', 0) as receiver, \
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sender:
+        for payload in [good[0], b'not livox', *good[1:]]:
+            sender.sendto(payload, ('127.0.0.1', receiver.port))
+        frames = []
+        deadline = time.monotonic() + 5.0
+        while len(frames) < 2 and time.monotonic() < deadline:
+            frames += receiver.poll(timeout_s=0.1)
+    assert [len(f) for f in frames] == [40, 40]
+    assert [f.stamp_ns for f in frames] == [base, base + period_ns]
+    assert receiver.dropped == {'short': 1}
