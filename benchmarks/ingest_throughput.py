@@ -52,12 +52,12 @@ def synthetic_frames(count: int):
 
 
 def to_road_message(frame, types):
-    from lidar_fhwa.core.ingest import points_to_road
+    from lidar_fhwa.core.ingest import points_to_road_in_place
     from lidar_fhwa.io import array_to_pointcloud2, to_point_frame
 
     points, _ = to_point_frame(frame.points)
-    road = points_to_road(points, T_ROAD_SENSOR)
-    return array_to_pointcloud2(road, stamp_ns=frame.stamp_ns, frame_id='road', types=types)
+    points_to_road_in_place(points, T_ROAD_SENSOR)
+    return array_to_pointcloud2(points, stamp_ns=frame.stamp_ns, frame_id='road', types=types)
 
 
 def bench_bag(bag: Path, frames: int) -> tuple[float, float]:

@@ -72,15 +72,13 @@ class DropCounter:
         return [f'{count} x {reason}' for reason, count in sorted(self.counts.items())]
 
 
-def points_to_road(
+def points_to_road_in_place(
     points: npt.NDArray[np.void], T_road_sensor: npt.NDArray[np.float64]
-) -> npt.NDArray[np.void]:
-    """A copy of `points` with x, y, z in the road frame."""
+) -> None:
+    """Move x, y, z of `points` into the road frame; in place, as a frame is 1.3 MB a copy."""
     xyz = np.stack([points['x'], points['y'], points['z']], axis=1)
     road = transform_points(T_road_sensor, xyz)
-    out = points.copy()
-    out['x'], out['y'], out['z'] = road[:, 0], road[:, 1], road[:, 2]
-    return out
+    points['x'], points['y'], points['z'] = road[:, 0], road[:, 1], road[:, 2]
 
 
 @dataclass(frozen=True)

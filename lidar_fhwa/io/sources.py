@@ -12,7 +12,8 @@ A live topic is no object here: the node subscribes to it and converts each mess
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+import heapq
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -77,6 +78,18 @@ def iter_finite_source(spec: SourceSpec, velodyne: VelodyneConfig) -> Iterator[S
     else:
         msg = f'{spec.kind!r} is a live source, not a finite one'
         raise IngestConfigError(msg)
+
+
+def iter_recorded_sources(
+    specs: Sequence[SourceSpec], velodyne: VelodyneConfig
+) -> Iterator[tuple[int, SourceItem]]:
+    """Items of several recorded sensors in receive-time order, each with its sensor index."""
+    streams = [
+        ((item.recv_ns, index, item) for item in iter_finite_source(spec, velodyne))
+        for index, spec in enumerate(specs)
+    ]
+    for _, index, item in heapq.merge(*streams, key=lambda entry: entry[:2]):
+        yield index, item
 
 
 class LiveSource(Protocol):

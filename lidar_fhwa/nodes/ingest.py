@@ -21,11 +21,10 @@ from lidar_fhwa.core.ingest import (
     FrameMerger,
     PacingConfig,
     ReplayClock,
-    points_to_road,
+    points_to_road_in_place,
 )
 from lidar_fhwa.core.road_frame import Extrinsics, fit_ground_plane, road_from_ground
 from lidar_fhwa.io import (
-    Frame,
     IngestError,
     VelodyneConfig,
     array_to_pointcloud2,
@@ -35,7 +34,7 @@ from lidar_fhwa.io import (
 )
 from lidar_fhwa.io.sources import (
     SourceSpec,
-    iter_finite_source,
+    iter_recorded_sources,
     open_live_source,
     parse_source,
 )
@@ -101,7 +100,7 @@ class IngestNode(StageNode):
             elif not spec.finite:
                 self._live.append((index, open_live_source(spec, self._velodyne)))
         self._worker: threading.Thread | None = None
-        if self._finite or self._live:
+        if self._recorded or self._live:
             self._worker = threading.Thread(target=self._run_sources, daemon=True)
             self._worker.start()
         self.get_logger().info(
@@ -116,8 +115,8 @@ class IngestNode(StageNode):
         if not texts:
             raise ValueError('sources is empty: name at least one source')
         self._specs: list[SourceSpec] = [parse_source(t) for t in texts]
-        self._finite = [(i, s) for i, s in enumerate(self._specs) if s.finite]
-        if self._finite and len(self._finite) != len(self._specs):
+        self._recorded = any(spec.finite for spec in self._specs)
+        if self._recorded and not all(spec.finite for spec in self._specs):
             raise ValueError(f'cannot mix recorded and live sources: {texts!r}')
         extrinsics = list(param('extrinsics').value)
         n = len(self._specs)
@@ -154,16 +153,15 @@ class IngestNode(StageNode):
     def _on_cloud(self, sensor: int, msg: PointCloud2) -> None:
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         try:
-            points, bad = to_point_frame(pointcloud2_to_array(msg))
+            points = pointcloud2_to_array(msg)
         except IngestError as error:
             self._drop(f'malformed PointCloud2: {error}')
             return
-        self._handle(sensor, Frame(stamp_ns=stamp_ns, points=points, frame_id=msg.header.frame_id),
-                     nonfinite=bad)
+        self._handle(sensor, stamp_ns, points)
 
     def _run_sources(self) -> None:
         try:
-            if self._finite:
+            if self._recorded:
                 self._replay()
             else:
                 self._poll_live()
@@ -174,36 +172,26 @@ class IngestNode(StageNode):
         finally:
             for _, source in self._live:
                 source.close()
-        if self._finite:
+        if self._recorded:
             self._finish()
 
     def _replay(self) -> None:
         self._wait_for_subscribers()
         clock = ReplayClock(self._pacing.rate)
-        streams = [(i, iter_finite_source(s, self._velodyne)) for i, s in self._finite]
-        heads = {i: next(it, None) for i, it in streams}
-        iters = dict(streams)
-        while heads and not self._stop.is_set():
-            # Several recorded sensors play in receive-time order.
-            index = min((i for i in heads if heads[i] is not None),
-                        key=lambda i: heads[i].recv_ns, default=None)
-            if index is None:
+        for index, item in iter_recorded_sources(self._specs, self._velodyne):
+            if self._stop.is_set():
                 break
-            item = heads[index]
-            heads[index] = next(iters[index], None)
             time.sleep(clock.delay_s(item.recv_ns, time.monotonic()))
             if item.frame is None:
                 self._drop(item.error or 'undecodable message')
                 continue
-            points, bad = to_point_frame(item.frame.points)
-            self._handle(index, Frame(item.frame.stamp_ns, points, item.frame.frame_id), bad)
+            self._handle(index, item.frame.stamp_ns, item.frame.points)
 
     def _poll_live(self) -> None:
         while not self._stop.is_set():
             for index, source in self._live:
                 for frame in source.poll(timeout_s=0.02):
-                    points, bad = to_point_frame(frame.points)
-                    self._handle(index, Frame(frame.stamp_ns, points, frame.frame_id), bad)
+                    self._handle(index, frame.stamp_ns, frame.points)
 
     def _wait_for_subscribers(self) -> None:
         """A replay waits for its consumers: a best-effort frame sent before them is lost."""
@@ -217,18 +205,24 @@ class IngestNode(StageNode):
 
     # --- frames out ---------------------------------------------------------------------
 
-    def _handle(self, sensor: int, frame: Frame, nonfinite: int = 0) -> None:
+    def _handle(self, sensor: int, stamp_ns: int, points: np.ndarray) -> None:
+        """One sensor frame, in any point layout: filter, into the road frame, merge, publish."""
         started = time.perf_counter()
+        try:
+            road, nonfinite = to_point_frame(points)  # ingest's own copy, moved in place below
+        except IngestError as error:
+            self._drop(f'malformed points: {error}')
+            return
         with self._lock:
             self.points_dropped += nonfinite
-        if len(frame.points) < self._min_points:
-            self._drop('empty frame' if len(frame.points) == 0 else 'too few points')
+        if len(road) < self._min_points:
+            self._drop('empty frame' if len(road) == 0 else 'too few points')
             return
-        T = self._road_transform(sensor, frame)
+        T = self._road_transform(sensor, road)
         if T is None:
             return
-        stamp_ns = frame.stamp_ns + self._offsets_ns[sensor]
-        road = points_to_road(frame.points, T)
+        stamp_ns += self._offsets_ns[sensor]
+        points_to_road_in_place(road, T)
         if self._merger is not None:
             merged = self._merger.add(sensor, stamp_ns, road)
             if merged is None:
@@ -236,11 +230,11 @@ class IngestNode(StageNode):
             stamp_ns, road = merged.stamp_ns, merged.points
         self._publish(stamp_ns, road, started)
 
-    def _road_transform(self, sensor: int, frame: Frame) -> np.ndarray | None:
+    def _road_transform(self, sensor: int, points: np.ndarray) -> np.ndarray | None:
         if self._T is not None:
             return self._T[sensor]
         try:
-            plane = fit_ground_plane(frame.xyz())
+            plane = fit_ground_plane(np.stack([points['x'], points['y'], points['z']], axis=1))
         except CoreError as error:
             self._drop(f'auto-calibration: {error}')
             return None
@@ -251,7 +245,7 @@ class IngestNode(StageNode):
         return self._T[0]
 
     def _publish(self, stamp_ns: int, points: np.ndarray, started: float) -> None:
-        if self._finite and self._pacing.rate == 0.0 and self.count_publishers(CONSUMED_TOPIC):
+        if self._recorded and self._pacing.rate == 0.0 and self.count_publishers(CONSUMED_TOPIC):
             self._wait_for_consumer()
         msg = array_to_pointcloud2(points, stamp_ns=stamp_ns, frame_id=self._frame_id,
                                    types=self._types)
