@@ -72,13 +72,19 @@ def cmd_launch(args: argparse.Namespace) -> int:
     return _supervise(script, overrides, args.in_process)
 
 
-def replay(source: str, *, report: Path, topic: str | None, rate: float, in_process: bool,
-           extra: Sequence[str] = ()) -> int:
+def recorded_source(source: str, topic: str | None) -> str:
+    """The ingest source string of a bag or pcap path (a pcap has no topics)."""
     path = Path(source)
     if not path.exists():
         raise UserError(f'no such bag or pcap: {source}')
-    kind = 'pcap' if path.suffix in ('.pcap', '.pcapng') else 'bag'
-    uri = f'{kind}:{path.resolve()}' + (f'#{topic}' if topic and kind == 'bag' else '')
+    if path.suffix in ('.pcap', '.pcapng'):
+        return f'pcap:{path.resolve()}'
+    return f'bag:{path.resolve()}' + (f'#{topic}' if topic else '')
+
+
+def replay(source: str, *, report: Path, topic: str | None, rate: float, in_process: bool,
+           extra: Sequence[str] = ()) -> int:
+    uri = recorded_source(source, topic)
     records = report.with_suffix('.records.jsonl')
     records.unlink(missing_ok=True)
     overrides = _overrides([
@@ -115,11 +121,7 @@ def cmd_decode(args: argparse.Namespace) -> int:
     from lidar_fhwa.io import IngestError, VelodyneConfig, write_pcd
     from lidar_fhwa.io.sources import iter_finite_source, parse_source
 
-    path = Path(args.source)
-    if not path.exists():
-        raise UserError(f'no such bag or pcap: {args.source}')
-    kind = 'pcap' if path.suffix in ('.pcap', '.pcapng') else 'bag'
-    spec = parse_source(f'{kind}:{path}' + (f'#{args.topic}' if args.topic else ''))
+    spec = parse_source(recorded_source(args.source, args.topic))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     written = dropped = 0
