@@ -187,6 +187,11 @@ class ClusteringConfig:
             wider than this always separate (``eps_m`` gives DBSCAN's neighbourhood).
         optics_extraction: ``'outermost'`` clusters of the xi hierarchy, or its
             ``'leaves'`` (scikit-learn's ``labels_``), which split vehicles here.
+        lane_split_width_m: A cluster wider than this across the road (no vehicle is:
+            2.6 m and mirrors) is cut at its widest gap in road y, again while a piece is
+            too wide: lanes are 3.5 m apart, so two vehicles abreast leave a gap of about
+            a metre, just the radius across the road [m]. 0 never cuts.
+        lane_split_min_gap_m: The narrowest gap such a cut is made at [m].
         obstacle_filter: The bounds a cluster must meet.
 
     """
@@ -206,6 +211,8 @@ class ClusteringConfig:
     optics_min_cluster_size: int = 5
     optics_max_eps_m: float = 1.0
     optics_extraction: str = 'outermost'
+    lane_split_width_m: float = 3.2
+    lane_split_min_gap_m: float = 0.3
     obstacle_filter: ObstacleFilter = field(default_factory=ObstacleFilter)
 
     def __post_init__(self) -> None:
@@ -219,6 +226,11 @@ class ClusteringConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 msg = f'ClusteringConfig.{name} must be finite and > 0, got {value!r}'
+                raise ConfigError(msg)
+        for name in ('lane_split_width_m', 'lane_split_min_gap_m'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                msg = f'ClusteringConfig.{name} must be finite and >= 0, got {value!r}'
                 raise ConfigError(msg)
         if self.max_along_road_eps_m < self.along_road_eps_m:
             msg = (f'ClusteringConfig.max_along_road_eps_m must be >= along_road_eps_m = '
@@ -429,6 +441,26 @@ def cluster_labels(xy: npt.ArrayLike, config: ClusteringConfig) -> IntArray:
     return np.asarray(labels, dtype=np.int64)[inverse]
 
 
+def split_across_lanes(y: npt.NDArray[np.float64], indices: IntArray,
+                       config: ClusteringConfig) -> list[IntArray]:
+    """``indices`` (one cluster) cut at its widest gaps in road ``y`` until no piece is
+    wider than ``config.lane_split_width_m`` or no gap is ``lane_split_min_gap_m`` wide."""
+    if config.lane_split_width_m == 0:
+        return [indices]
+    pieces, todo = [], [indices]
+    while todo:
+        piece = todo.pop()
+        order = np.argsort(y[piece], kind='stable')
+        gaps = np.diff(y[piece][order])
+        if np.ptp(y[piece]) <= config.lane_split_width_m or gaps.max(
+                initial=0.0) < config.lane_split_min_gap_m:
+            pieces.append(piece)
+            continue
+        cut = int(np.argmax(gaps)) + 1
+        todo += [piece[order[:cut]], piece[order[cut:]]]
+    return pieces
+
+
 def cluster_points(points: npt.ArrayLike | npt.NDArray[np.void],
                    config: ClusteringConfig | None = None) -> ClusterResult:
     """Cluster a frame's foreground points and filter the clusters.
@@ -450,15 +482,16 @@ def cluster_points(points: npt.ArrayLike | npt.NDArray[np.void],
     clusters: list[IntArray] = []
     rejected: list[Rejected] = []
     noise = np.zeros(0, dtype=np.int64)
-    for label, indices in zip(ids, groups, strict=True):
+    for label, group in zip(ids, groups, strict=True):
         if label < 0:
-            noise = indices
+            noise = group
             continue
-        size = measure_cluster(xyz[indices])
-        reason = config.obstacle_filter.rejection(size)
-        if reason is None:
-            clusters.append(indices)
-        else:
-            rejected.append(Rejected(indices, reason, size))
+        for indices in split_across_lanes(xyz[:, 1], group, config):
+            size = measure_cluster(xyz[indices])
+            reason = config.obstacle_filter.rejection(size)
+            if reason is None:
+                clusters.append(indices)
+            else:
+                rejected.append(Rejected(indices, reason, size))
     clusters.sort(key=len, reverse=True)
     return ClusterResult(tuple(clusters), tuple(rejected), noise)

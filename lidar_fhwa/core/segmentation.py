@@ -31,6 +31,10 @@ class SegmentationConfig:
         boxes: Box fitting.
         freeze_margin_m: Live track boxes grown by this much keep their points from
             teaching the background [m].
+        warmup_frames: Frames an empty background model learns before the first
+            detection: until then every point is foreground, and the ground and the
+            roadside would come out as objects. A model loaded from a site file has
+            learned already and reports from its first frame.
 
     """
 
@@ -38,9 +42,15 @@ class SegmentationConfig:
     clustering: ClusteringConfig = field(default_factory=ClusteringConfig)
     boxes: BoxFitConfig = field(default_factory=BoxFitConfig)
     freeze_margin_m: float = 1.0
+    warmup_frames: int = 10
 
     def __post_init__(self) -> None:
         """Check the values once."""
+        if (isinstance(self.warmup_frames, bool) or not isinstance(self.warmup_frames, int)
+                or self.warmup_frames < 0):
+            msg = ('SegmentationConfig.warmup_frames must be an integer >= 0, got '
+                   f'{self.warmup_frames!r}')
+            raise ConfigError(msg)
         if not 0 <= self.freeze_margin_m <= 10:
             msg = ('SegmentationConfig.freeze_margin_m must be in [0, 10], got '
                    f'{self.freeze_margin_m!r}')
@@ -55,12 +65,14 @@ class Segmentation:
         detections: The objects, largest first.
         foreground_points: Points the background model let through.
         rejected: Clusters the obstacle filter turned down, with the reason.
+        warming_up: The background was still learning its first frames: no detections.
 
     """
 
     detections: tuple[Detection, ...]
     foreground_points: int
     rejected: tuple[Rejected, ...]
+    warming_up: bool = False
 
 
 def inside_boxes(xy: npt.NDArray[np.float64], boxes: Sequence[OrientedBox],
@@ -111,8 +123,11 @@ class Segmenter:
         for k, axis in enumerate(('x', 'y', 'z')):
             at_sensor[axis] = in_sensor[:, k]
         frozen = inside_boxes(xyz[:, :2], live_boxes, self.config.freeze_margin_m)
+        warming_up = self.background.frames_learned < self.config.warmup_frames
         foreground = self.background.subtract(at_sensor, stamp_ns=stamp_ns, frozen=frozen)
         selected = np.flatnonzero(foreground)
+        if warming_up:
+            return Segmentation((), int(selected.size), (), warming_up=True)
         result = cluster_points(xyz[selected], self.config.clustering)
         detections = tuple(
             Detection(stamp_ns, fit_box(xyz[selected[idx]], self.config.boxes),

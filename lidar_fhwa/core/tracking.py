@@ -58,7 +58,7 @@ FloatArray = npt.NDArray[np.float64]
 
 LOW, BOTH, HIGH = -1, 0, 1
 """Anchor of a measurement: the low end in road x, the whole box, the high end."""
-ESTABLISHED_SIGMA_MPS = 1.0
+ESTABLISHED_SIGMA_MPS = 1.5
 """A track coasts behind an occluder only if its speed was this certain at its last hit."""
 SHADOW_STEP_M = 0.5
 """How far beyond an edge to look for a nearer object's shadow [m]."""
@@ -122,6 +122,18 @@ class TrackerConfig:
         measurement_sigma_along_m, measurement_sigma_across_m: Measurement noise [m].
         heading_min_speed_mps: Above this speed along road x the reported heading turns to
             the direction of travel (0 or pi) [m/s].
+        reid_window_s: A confirmed track lost as above waits this long (state lost) for
+            its vehicle to come back before it is finished: a young track that appears
+            inside its predicted box, at its speed, continues it under its id (a vehicle
+            hidden for seconds behind a truck nearer the sensor that a shadow test missed)
+            [s]. 0 finishes at once.
+        reid_accel_mps2: Speed change allowed while unseen: the box that takes a returning
+            vehicle grows at each end by ``edge_tolerance_m``, ``gate_sigmas`` times its
+            speed's uncertainty times the time unseen, and half this times that time
+            squared [m/s^2].
+        max_width_m: Widest a track's box grows across the road: no vehicle is wider
+            (2.6 m), and a box grown over two lanes by a stray piece would swallow the
+            vehicles of both [m].
         roi_x_m, roi_y_m: Region of interest, (min, max) road x and y [m]: detections
             outside are ignored; tracks whose centre leaves it are finished.
         sensor_xy_m: Road x-y of the sensor [m].
@@ -156,6 +168,9 @@ class TrackerConfig:
     measurement_sigma_along_m: float = 0.3
     measurement_sigma_across_m: float = 0.2
     heading_min_speed_mps: float = 1.0
+    reid_window_s: float = 3.0
+    reid_accel_mps2: float = 1.0
+    max_width_m: float = 3.0
     roi_x_m: tuple[float, float] = (-100.0, 100.0)
     roi_y_m: tuple[float, float] = (-50.0, 50.0)
     sensor_xy_m: tuple[float, float] = (0.0, 0.0)
@@ -166,7 +181,7 @@ class TrackerConfig:
         counts = ('min_hits', 'merge_frames', 'end_fit_frames')
         integers = ('max_missed_frames', 'max_hidden_frames', 'max_missed_tentative_frames')
         positive = ('gate_along_m', 'gate_across_m', 'max_gate_along_m', 'max_gate_across_m',
-                    'merge_across_m', 'max_speed_mps', 'lateral_speed_sigma_mps',
+                    'merge_across_m', 'max_speed_mps', 'max_width_m', 'lateral_speed_sigma_mps',
                     'accel_sigma_along_mps2', 'accel_sigma_across_mps2',
                     'measurement_sigma_along_m', 'measurement_sigma_across_m')
         for name in counts + integers:
@@ -353,6 +368,15 @@ class _Extent:
         """Lateral distance between the near sides of two boxes [m]."""
         return abs(self.near(sensor_y)[0] - other.near(sensor_y)[0])
 
+    def same_lane(self, other: _Extent, sensor_y: float, across_m: float) -> bool:
+        """Whether two boxes ride in one lane: near sides within ``across_m``, or the
+        narrower lying at least half within the wider's width (a roof seen over a nearer
+        vehicle has its near side well beyond the vehicle's)."""
+        if self.lane_offset(other, sensor_y) <= across_m:
+            return True
+        overlap = min(self.y_hi, other.y_hi) - max(self.y_lo, other.y_lo)
+        return overlap >= min(self.width, other.width) / 2
+
 
 def _extent(detections: Sequence[Detection]) -> _Extent:
     corners = np.concatenate([d.box.corners() for d in detections])
@@ -464,6 +488,8 @@ class _Hit:
     extent: _Extent
     anchor: int
     hidden: tuple[bool, bool]
+    measured_x: bool = True
+    measured_y: bool = True
 
 
 @dataclass(frozen=True)
@@ -472,7 +498,8 @@ class _Match:
 
     cost: float
     anchor: int
-    lateral_only: bool
+    measure_x: bool
+    measure_y: bool
     hidden: tuple[bool, bool]
 
 
@@ -497,7 +524,7 @@ class _Track:
                              config.lateral_speed_sigma_mps ** 2])
         self.R = np.diag([config.measurement_sigma_along_m ** 2,
                           config.measurement_sigma_across_m ** 2])
-        self.length_m, self.width_m = e.length, e.width
+        self.length_m, self.width_m = e.length, min(e.width, config.max_width_m)
         self.z_min_m, self.z_max_m = detection.box.z_min_m, detection.box.z_max_m
         self.age = self.missed = self.missed_in_view = self.complete_hits = 0
         self.speed_sigma_at_hit, self.travel_rad = math.inf, 0.0
@@ -556,23 +583,35 @@ class _Track:
         edge = min((LOW, HIGH), key=lambda e: abs(errors[e]))
         return edge, errors[edge]
 
-    def match(self, detections: Sequence[Detection], hidden: tuple[bool, bool]) -> _Match | None:
-        """Gate and cost a group of detections against the prediction; None outside."""
-        config, box, extent = self.config, self.box_extent(), _extent(detections)
+    def match(self, extent: _Extent, hidden: tuple[bool, bool]) -> _Match | None:
+        """Gate and cost a group of detections (their extent, and which of its ends border
+        a nearer object's shadow) against the prediction; None outside."""
+        config, box = self.config, self.box_extent()
+        # Far outside the largest gates: not this track (most pairs of a busy frame).
+        along = max(config.max_gate_along_m, config.gate_along_m) + config.inside_margin_m
+        across = max(config.max_gate_across_m, config.gate_across_m) + config.inside_margin_m
+        if (extent.gap(box) > along or extent.y_lo - box.y_hi > across
+                or box.y_lo - extent.y_hi > across):
+            return None
         anchor, along_error = self.anchor(extent, hidden)
         sigma_along, sigma_across = np.sqrt(np.diag(self.kf.P)[:2] + np.diag(self.R))
         gate_along = min(config.gate_along_m + config.gate_sigmas * sigma_along,
                          max(config.max_gate_along_m, config.gate_along_m))
         gate_across = min(config.gate_across_m + config.gate_sigmas * sigma_across,
                           max(config.max_gate_across_m, config.gate_across_m))
-        margin = config.inside_margin_m
-        inside = extent.lo >= box.lo - margin and extent.hi <= box.hi + margin
-        lateral_only = inside and abs(along_error) > config.edge_tolerance_m
+        margin, tolerance = config.inside_margin_m, config.edge_tolerance_m
         sensor_y = config.sensor_xy_m[1]
         across_error = extent.near(sensor_y)[0] - box.near(sensor_y)[0]
-        cost = ((0.0 if lateral_only else (along_error / gate_along) ** 2)
-                + (across_error / gate_across) ** 2)
-        return _Match(cost, anchor, lateral_only, hidden) if cost <= 1.0 else None
+        # A piece inside the predicted box whose edge is off is a middle piece (neither end
+        # seen) or a roof seen over a nearer vehicle (near side not seen): it keeps the
+        # track alive and measures only the edges that agree.
+        inside_x = extent.lo >= box.lo - margin and extent.hi <= box.hi + margin
+        inside_y = extent.y_lo >= box.y_lo - margin and extent.y_hi <= box.y_hi + margin
+        measure_x = not (inside_x and abs(along_error) > tolerance)
+        measure_y = not (inside_x and inside_y and abs(across_error) > tolerance)
+        cost = ((along_error / gate_along) ** 2 if measure_x else 0.0) + (
+            (across_error / gate_across) ** 2 if measure_y else 0.0)
+        return _Match(cost, anchor, measure_x, measure_y, hidden) if cost <= 1.0 else None
 
     def correct(self, detections: Sequence[Detection], match: _Match) -> None:
         """Update with the frame's pieces of this vehicle."""
@@ -582,25 +621,30 @@ class _Track:
         self.predict_to(measured_ns)
         extent = _deskewed(detection, float(self.velocity[0]))
         # The near side is the lateral anchor: the far side shows as more comes into view.
-        sensor_y, width = config.sensor_xy_m[1], max(self.width_m, extent.width)
+        sensor_y = config.sensor_xy_m[1]
+        width = max(self.width_m, min(extent.width, config.max_width_m))
         self.kf.x[1, 0] += extent.near(sensor_y)[1] * (width - self.width_m) / 2
         self.width_m = width
-        y = extent.y_centre(sensor_y, width)
-        if match.lateral_only:
-            # A middle piece: neither end is seen, so only the lateral position is measured.
-            self.kf.update(np.array([[y]]), R=self.R[1:, 1:], H=self.kf.H[1:])
-        else:
+        rows, values = [], []
+        if match.measure_x:
             # The full box grows at its far end: keep the anchor end where it is.
             length = max(self.length_m, extent.length)
             self.kf.x[0, 0] -= anchor * (length - self.length_m) / 2
             self.length_m = length
-            x = {LOW: extent.lo + length / 2, HIGH: extent.hi - length / 2,
-                 BOTH: (extent.lo + extent.hi) / 2}[anchor]
-            self.kf.update(np.array([[x], [y]]), R=self.R)
+            rows.append(0)
+            values.append({LOW: extent.lo + length / 2, HIGH: extent.hi - length / 2,
+                           BOTH: (extent.lo + extent.hi) / 2}[anchor])
             self.complete_hits += anchor == BOTH
+        if match.measure_y:
+            rows.append(1)
+            values.append(extent.y_centre(sensor_y, width))
+        if rows:
+            self.kf.update(np.array(values).reshape(-1, 1), R=self.R[np.ix_(rows, rows)],
+                           H=self.kf.H[rows])
         self.z_min_m = min(self.z_min_m, detection.box.z_min_m)
         self.z_max_m = max(self.z_max_m, detection.box.z_max_m)
-        self.hits.append(_Hit(detection, measured_ns, extent, anchor, match.hidden))
+        self.hits.append(_Hit(detection, measured_ns, extent, anchor, match.hidden,
+                              match.measure_x, match.measure_y))
         self.offset_ns = measured_ns - detection.stamp_ns
         self.missed = self.missed_in_view = 0
         self.speed_sigma_at_hit = math.sqrt(self.kf.P[2, 2])
@@ -623,11 +667,16 @@ class _Track:
         return (float(np.hypot(*self.velocity)) >= self.config.merge_min_speed_mps
                 or not self.settled())
 
-    def absorb(self, other: _Track) -> None:
-        """Take over ``other``, a piece of the same vehicle that was tracked apart."""
+    def absorb(self, other: _Track, *, span: bool = True) -> None:
+        """Take over ``other``, a piece of the same vehicle that was tracked apart: the box
+        spans both (``span``: nose to tail), or keeps its place at the longer length (one
+        on top of the other)."""
         mine, theirs = self.box_extent(), other.box_extent()
-        lo, hi = min(mine.lo, theirs.lo), max(mine.hi, theirs.hi)
-        self.kf.x[0, 0], self.length_m = (lo + hi) / 2, hi - lo
+        if span:
+            lo, hi = min(mine.lo, theirs.lo), max(mine.hi, theirs.hi)
+            self.kf.x[0, 0], self.length_m = (lo + hi) / 2, hi - lo
+        else:
+            self.length_m = max(self.length_m, other.length_m)
         self.width_m = max(self.width_m, other.width_m)
         self.z_min_m = min(self.z_min_m, other.z_min_m)
         self.z_max_m = max(self.z_max_m, other.z_max_m)
@@ -642,10 +691,53 @@ class _Track:
                 hidden = (min(group, key=lambda h: h.extent.lo).hidden[0],
                           max(group, key=lambda h: h.extent.hi).hidden[1])
                 group = [_Hit(detection, _measured_ns(detection), _extent([detection]), BOTH,
-                              hidden)]
+                              hidden, any(h.measured_x for h in group),
+                              any(h.measured_y for h in group))]
             self.hits.append(group[0])
         self.age = max(self.age, other.age)
         self.confirmed = self.confirmed or other.confirmed
+
+    def continued_by(self, other: _Track) -> bool:
+        """Whether ``other``, a young confirmed track, is this lost track's vehicle come
+        back: in its lane, inside its predicted box grown for the time unseen (capped at
+        ``max_gate_along_m``), at its speed. Only a track whose speed was known waits."""
+        config, box, seen = self.config, self.box_extent(), other.hits[-1].extent
+        if (not (self.speed_sigma_at_hit <= ESTABLISHED_SIGMA_MPS and other.confirmed)
+                or other.hits[0].measured_ns <= self.hits[-1].measured_ns):
+            return False
+        unseen_s = (other.hits[-1].measured_ns - self.hits[-1].measured_ns) * 1e-9
+        grow = min(config.edge_tolerance_m
+                   + config.gate_sigmas * self.speed_sigma_at_hit * unseen_s
+                   + config.reid_accel_mps2 * unseen_s ** 2 / 2, config.max_gate_along_m)
+        speed_tolerance = (config.merge_speed_tolerance_mps
+                           + config.gate_sigmas * math.sqrt(other.kf.P[2, 2]))
+        return (seen.same_lane(box, config.sensor_xy_m[1], config.merge_across_m)
+                and seen.lo >= box.lo - grow and seen.hi <= box.hi + grow
+                and abs(float(other.velocity[0] - self.velocity[0])) <= speed_tolerance)
+
+    def revive(self, other: _Track) -> None:
+        """Continue with ``other`` (see :meth:`continued_by`): its filter, after our hits.
+
+        Its box is the part seen so far; the full box keeps the end of it that agrees
+        with our prediction, and the near side.
+        """
+        box, seen = self.box_extent(), other.hits[-1].extent
+        anchor = LOW if abs(seen.lo - box.lo) <= abs(seen.hi - box.hi) else HIGH
+        length, width = max(self.length_m, other.length_m), max(self.width_m, other.width_m)
+        self.kf = other.kf
+        self.kf.x[0, 0] -= anchor * (length - other.length_m) / 2
+        self.kf.x[1, 0] += seen.near(self.config.sensor_xy_m[1])[1] * (width - other.width_m) / 2
+        self.length_m, self.width_m = length, width
+        self.time_ns, self.offset_ns = other.time_ns, other.offset_ns
+        self.z_min_m = min(self.z_min_m, other.z_min_m)
+        self.z_max_m = max(self.z_max_m, other.z_max_m)
+        self.hits = self.hits + other.hits
+        self.missed, self.missed_in_view = other.missed, other.missed_in_view
+        self.complete_hits += other.complete_hits
+        self.speed_sigma_at_hit = other.speed_sigma_at_hit
+        self.travel_rad = other.travel_rad if other.travel_rad or other.confirmed else (
+            self.travel_rad)
+        self.confirmed = True
 
     def snapshot(self, stamp_ns: int, state: TrackState | None = None) -> TrackSnapshot:
         if state is None:
@@ -684,29 +776,80 @@ def _pass_time(times_s: FloatArray, xs: FloatArray, vx: float, direction: int,
     return float(times_s[nearest] - xs[nearest] / vx), True
 
 
-def _finish(track: _Track, reason: FinishReason) -> VehicleTrack:
-    """Summarise a confirmed track as one vehicle (see :class:`VehicleTrack`)."""
+class _CompleteViews:
+    """Where the centre was, from the frames that showed the whole vehicle: linear
+    between them, and beyond them the line through the nearest ``fit_frames``."""
+
+    def __init__(self, times_s: FloatArray, x_m: FloatArray, fit_frames: int) -> None:
+        self.times_s, self.x_m, self.fit_frames = times_s, x_m, fit_frames
+
+    @property
+    def known(self) -> bool:
+        return self.times_s.size >= 2 and float(np.ptp(self.times_s)) > 0
+
+    def at(self, t_s: float) -> float:
+        t, x, k = self.times_s, self.x_m, self.fit_frames
+        if t[0] <= t_s <= t[-1]:
+            return float(np.interp(t_s, t, x))
+        near = slice(0, k) if t_s < t[0] else slice(-k, None)
+        if np.ptp(t[near]) <= 0:
+            return float(x[near][0])
+        slope, intercept = np.polyfit(t[near], x[near], 1)
+        return float(slope * t_s + intercept)
+
+
+def _centres(track: _Track) -> tuple[FloatArray, FloatArray]:
+    """Times since the first hit [s] and the full box's centre at each hit [m], placed
+    from the end of each detection that its whole-vehicle frames say it showed."""
     config, hits, length = track.config, track.hits, track.length_m
     t0 = hits[0].measured_ns
     times = np.array([(h.measured_ns - t0) * 1e-9 for h in hits])
     centres = np.empty((len(hits), 2))
     sensor_x, sensor_y = config.sensor_xy_m
+    complete = np.array([abs(h.extent.length - length) <= config.complete_tolerance_m
+                         for h in hits])
+    # Frames that showed the whole vehicle place it exactly; they are the reference for
+    # which end every other frame showed (the live choice had only the frames before).
+    reference = _CompleteViews(times[complete], np.array(
+        [(h.extent.lo + h.extent.hi) / 2 for h in hits])[complete], config.end_fit_frames)
     for i, hit in enumerate(hits):
         # Each frame's centre from its anchor end, now that the whole length is known.
         e, anchor = hit.extent, hit.anchor
-        if abs(e.length - length) <= config.complete_tolerance_m:
+        ends = {LOW: e.lo + length / 2, HIGH: e.hi - length / 2}
+        if complete[i]:
             anchor = BOTH
+        elif reference.known:
+            x = reference.at(float(times[i]))
+            anchor = min((LOW, HIGH), key=lambda edge: abs(ends[edge] - x))
         elif anchor == BOTH:  # whole against a length that has grown since
             seen = [edge for edge, h in zip((LOW, HIGH), hit.hidden, strict=True) if not h]
             near = LOW if abs(e.lo - sensor_x) < abs(e.hi - sensor_x) else HIGH
             anchor = seen[0] if len(seen) == 1 else near
-        centres[i] = ({LOW: e.lo + length / 2, HIGH: e.hi - length / 2,
-                       BOTH: (e.lo + e.hi) / 2}[anchor], e.y_centre(sensor_y, track.width_m))
-    if len(hits) >= 2:
-        k = min(config.end_fit_frames, len(hits))
-        start = _line_at(times[:k], centres[:k], float(times[0]))
-        end = _line_at(times[-k:], centres[-k:], float(times[-1]))
-        velocity = (end - start) / (times[-1] - times[0])
+        centres[i] = ({**ends, BOTH: (e.lo + e.hi) / 2}[anchor],
+                      e.y_centre(sensor_y, track.width_m))
+    # Pieces that measured no end (or no near side) take the centre between their
+    # neighbours' and stay out of the fits.
+    for axis, measured in enumerate((np.array([h.measured_x for h in hits]),
+                                     np.array([h.measured_y for h in hits]))):
+        if measured.any() and not measured.all():
+            centres[~measured, axis] = np.interp(times[~measured], times[measured],
+                                                 centres[measured, axis])
+    return times, centres
+
+
+def _finish(track: _Track, reason: FinishReason) -> VehicleTrack:
+    """Summarise a confirmed track as one vehicle (see :class:`VehicleTrack`)."""
+    config, hits, length = track.config, track.hits, track.length_m
+    t0 = hits[0].measured_ns
+    times, centres = _centres(track)
+    fit = np.array([h.measured_x for h in hits])
+    fit = fit if fit.sum() >= 2 else np.ones(len(hits), dtype=bool)
+    if fit.sum() >= 2:
+        fit_times, fit_centres = times[fit], centres[fit]
+        k = min(config.end_fit_frames, len(fit_times))
+        start = _line_at(fit_times[:k], fit_centres[:k], float(fit_times[0]))
+        end = _line_at(fit_times[-k:], fit_centres[-k:], float(fit_times[-1]))
+        velocity = (end - start) / (fit_times[-1] - fit_times[0])
     else:
         velocity = track.velocity
     vx, vy = float(velocity[0]), float(velocity[1])
@@ -748,6 +891,8 @@ class Tracker:
         self._next_id = 1
         self._last_stamp_ns: int | None = None
         self._together: dict[tuple[int, int], _Together] = {}
+        self._lost: list[_Track] = []
+        self._group_views: dict[tuple[int, ...], tuple[_Extent, tuple[bool, bool]]] = {}
 
     def update(self, stamp_ns: int, detections: Sequence[Detection]) -> TrackerOutput:
         """Track one frame's detections (road frame), all stamped ``stamp_ns``.
@@ -761,10 +906,11 @@ class Tracker:
         stamp_ns = self._check_frame(stamp_ns, detections)
         dets = [d for d in detections if self._in_roi(d.box.center)]
         # 1. Predict every live track to this frame.
-        for track in self._tracks:
+        for track in self._tracks + self._lost:
             track.predict_to(stamp_ns + track.offset_ns)
         # 2. Cut detections that span several confirmed tracks (a queue joined as one).
         dets = [piece for det in dets for piece in self._split_by_tracks(det)]
+        self._group_views = {}
         shadows = _Shadows(dets, self.config.sensor_xy_m)
         # 3. Join the pieces that lie inside one track's predicted box (cab and trailer).
         groups = self._group_inside(dets)
@@ -788,7 +934,9 @@ class Tracker:
             self._next_id += 1
         # 8. Merge tracks that keep moving rigidly nose to tail (one truck tracked apart).
         self._merge_together(matched)
-        # 9. Age: count misses, drop stale tentative tracks, finish lost or departed ones.
+        # 9. Hand young tracks that continue a lost one back to it.
+        self._reidentify()
+        # 10. Age: count misses, drop stale tentative tracks, finish lost or departed ones.
         return self._age(stamp_ns, matched, shadows)
 
     def finish_all(self) -> tuple[VehicleTrack, ...]:
@@ -796,9 +944,11 @@ class Tracker:
 
         The tracker is empty afterwards (and still expects later stamps).
         """
-        finished = tuple(_finish(t, FinishReason.END_OF_STREAM)
-                         for t in self._tracks if t.confirmed)
-        self._tracks, self._together = [], {}
+        finished = tuple(sorted(
+            (*(_finish(t, FinishReason.LOST) for t in self._lost),
+             *(_finish(t, FinishReason.END_OF_STREAM) for t in self._tracks if t.confirmed)),
+            key=lambda v: v.track_id))
+        self._tracks, self._lost, self._together = [], [], {}
         return finished
 
     # the steps
@@ -822,17 +972,27 @@ class Tracker:
 
     def _split_by_tracks(self, det: Detection) -> list[Detection]:
         """``det`` cut between the predicted boxes of the confirmed tracks that it covers
-        at least half of, apart nose to tail in one lane; itself if fewer than two."""
-        config, e = self.config, _extent([det])
-        covered = sorted((box for box in (t.box_extent() for t in self._tracks if t.confirmed)
-                          if min(e.hi, box.hi) - max(e.lo, box.lo) >= box.length / 2
-                          and e.lane_offset(box, config.sensor_xy_m[1]) <= config.merge_across_m),
-                         key=lambda box: box.lo)
-        if len(covered) < 2 or any(a.gap(b) < 0 for a, b in zip(covered, covered[1:],
-                                                                 strict=False)):
+        at least half of (nose to tail in one lane, or side by side in two: at range the
+        clustering joins a far lane's roofs to the near lane's vehicles), each point to
+        the nearest box; itself if it covers fewer than two apart."""
+        e = _extent([det])
+
+        def overlap(lo: float, hi: float, box_lo: float, box_hi: float) -> float:
+            return min(hi, box_hi) - max(lo, box_lo)
+
+        covered = [box for box in (t.box_extent() for t in self._tracks if t.confirmed)
+                   if overlap(e.lo, e.hi, box.lo, box.hi) >= box.length / 2
+                   and overlap(e.y_lo, e.y_hi, box.y_lo, box.y_hi) >= box.width / 2]
+        if len(covered) < 2 or any(
+                a.gap(b) < 0 and overlap(a.y_lo, a.y_hi, b.y_lo, b.y_hi) > 0
+                for n, a in enumerate(covered) for b in covered[n + 1:]):
             return [det]  # one vehicle, or tracks that overlap: nothing to cut between
-        cuts = [(a.hi + b.lo) / 2 for a, b in zip(covered, covered[1:], strict=False)]
-        piece_of = np.searchsorted(cuts, det.points['x'].astype(np.float64))
+        x, y = (det.points[k].astype(np.float64) for k in ('x', 'y'))
+        distance = np.stack([
+            np.hypot(np.maximum.reduce([box.lo - x, x - box.hi, np.zeros_like(x)]),
+                     np.maximum.reduce([box.y_lo - y, y - box.y_hi, np.zeros_like(y)]))
+            for box in covered])
+        piece_of = np.argmin(distance, axis=0)
         pieces = [det.points[piece_of == k] for k in range(len(covered))]
         return [Detection(det.stamp_ns, _points_box(p), p) for p in pieces if len(p)]
 
@@ -849,7 +1009,7 @@ class Tracker:
                 overlap = (min(e.hi, box.hi + config.inside_margin_m)
                            - max(e.lo, box.lo - config.inside_margin_m))
                 if (overlap >= e.length / 2
-                        and e.lane_offset(box, sensor_y) <= config.merge_across_m):
+                        and e.same_lane(box, sensor_y, config.merge_across_m)):
                     owners.append(i)
             if len(owners) == 1:
                 owned.setdefault(owners[0], []).append(j)
@@ -857,11 +1017,13 @@ class Tracker:
                 singles.append([j])
         return list(owned.values()) + singles
 
-    @staticmethod
-    def _match(track: _Track, dets: Sequence[Detection], shadows: _Shadows,
+    def _match(self, track: _Track, dets: Sequence[Detection], shadows: _Shadows,
                group: list[int]) -> _Match | None:
-        pieces = [dets[j] for j in group]
-        return track.match(pieces, shadows.hidden_edges(_extent(pieces), group))
+        key = tuple(group)
+        if key not in self._group_views:  # the extent and shadows of a group, once a frame
+            extent = _extent([dets[j] for j in group])
+            self._group_views[key] = (extent, shadows.hidden_edges(extent, group))
+        return track.match(*self._group_views[key])
 
     def _assign(self, tier: list[int], dets: Sequence[Detection], shadows: _Shadows,
                 groups: Groups, matches: Matches) -> None:
@@ -918,7 +1080,7 @@ class Tracker:
             box, mine = track.box_extent(), _extent([dets[j] for j in members])
             joined = _Extent(min(box.lo, mine.lo), max(box.hi, mine.hi), box.y_lo, box.y_hi)
             gap = e.gap(joined)
-            if (e.lane_offset(box, self.config.sensor_xy_m[1]) <= self.config.merge_across_m
+            if (e.same_lane(box, self.config.sensor_xy_m[1], self.config.merge_across_m)
                     and gap <= self._gap_limit(e, joined, shadows, group,
                                                self.config.merge_gap_m)
                     and (best is None or gap < best[0])):
@@ -943,7 +1105,7 @@ class Tracker:
         for group in sorted(free, key=lambda g: min(abs(dets[j].box.center_x_m) for j in g)):
             e = _extent([dets[j] for j in group])
             for k, (birth, b) in enumerate(births):
-                if (e.lane_offset(b, config.sensor_xy_m[1]) <= config.merge_across_m
+                if (e.same_lane(b, config.sensor_xy_m[1], config.merge_across_m)
                         and e.gap(b) <= self._gap_limit(e, b, shadows, group,
                                                         config.inside_margin_m)):
                     births[k] = (birth + group, _extent([dets[j] for j in birth + group]))
@@ -953,17 +1115,31 @@ class Tracker:
         return [birth for birth, _ in births]
 
     def _merge_together(self, matched: set[int]) -> None:
-        """Merge pairs of matched tracks that have moved rigidly nose to tail long enough."""
+        """Merge pairs of matched tracks that have moved rigidly nose to tail long enough,
+        or that overlap by half the shorter one's length at one speed (within the
+        tolerance and their uncertainty) for ``min_hits`` frames (two vehicles cannot:
+        that is one vehicle seen in two pieces, say a roof over a nearer car and the rest,
+        standing or not)."""
         config = self.config
-        tracks = [t for t in self._tracks if t.track_id in matched]
+        # A confirmed track coasting on top of a matched one is a duplicate, not a vehicle
+        # hidden behind it: in one lane nothing hides behind a vehicle.
+        tracks = [t for t in self._tracks if t.track_id in matched or t.confirmed]
         together: dict[tuple[int, int], _Together] = {}
         merged: set[int] = set()
         for n, a in enumerate(tracks):
             for b in tracks[n + 1:]:
                 ea, eb = a.box_extent(), b.box_extent()
+                if not (ea.same_lane(eb, config.sensor_xy_m[1], config.merge_across_m)
+                        and (a.track_id in matched or b.track_id in matched)):
+                    continue
                 gap = ea.gap(eb)
-                if not (ea.lane_offset(eb, config.sensor_xy_m[1]) <= config.merge_across_m
-                        and gap <= config.merge_gap_m
+                speed_tolerance = config.merge_speed_tolerance_mps + config.gate_sigmas * (
+                    math.sqrt(max(a.kf.P[2, 2], b.kf.P[2, 2])))
+                overlapping = (-gap >= min(ea.length, eb.length) / 2
+                               and abs(float(a.velocity[0] - b.velocity[0])) <= speed_tolerance)
+                both = a.track_id in matched and b.track_id in matched
+                if not overlapping and not (
+                        both and gap <= config.merge_gap_m
                         and min(np.hypot(*a.velocity), np.hypot(*b.velocity))
                         >= config.merge_min_speed_mps
                         and np.hypot(*(a.velocity - b.velocity))
@@ -972,21 +1148,50 @@ class Tracker:
                 key = (a.track_id, b.track_id)
                 seen = self._together.get(key, _Together(0, gap, gap))
                 now = _Together(seen.frames + 1, min(seen.gap_min, gap), max(seen.gap_max, gap))
-                if now.gap_max - now.gap_min > config.merge_gap_change_m:
+                if not overlapping and now.gap_max - now.gap_min > config.merge_gap_change_m:
                     now = _Together(1, gap, gap)  # not rigid: start again
                 together[key] = now
-                if now.frames >= config.merge_frames and not merged.intersection(key):
-                    keep, drop = (a, b) if len(a.hits) >= len(b.hits) else (b, a)
-                    keep.absorb(drop)
+                needed = config.min_hits if overlapping else config.merge_frames
+                if now.frames >= needed and not merged.intersection(key):
+                    keep, drop = (a, b) if (b.track_id not in matched or (
+                        both and len(a.hits) >= len(b.hits))) else (b, a)
+                    keep.absorb(drop, span=not overlapping)
                     merged.add(drop.track_id)
         self._tracks = [t for t in self._tracks if t.track_id not in merged]
         self._together = {k: v for k, v in together.items() if not merged.intersection(k)}
 
+    def _reidentify(self) -> None:
+        """Young tracks that continue a lost one become it again (under its id)."""
+        young = [t for t in self._tracks if len(t.hits) <= 3 * self.config.min_hits]
+        for lost in sorted(self._lost, key=lambda t: -t.hits[-1].measured_ns):
+            back = [t for t in young if lost.continued_by(t)]
+            if not back:
+                continue
+            other = min(back, key=lambda t: t.hits[0].measured_ns)
+            lost.revive(other)
+            young.remove(other)
+            self._tracks[self._tracks.index(other)] = lost
+            self._lost.remove(lost)
+            self._together = {k: v for k, v in self._together.items()
+                              if other.track_id not in k}
+
     def _age(self, stamp_ns: int, matched: set[int], shadows: _Shadows) -> TrackerOutput:
         config = self.config
         live: list[_Track] = []
+        lost: list[_Track] = []
         snapshots: list[TrackSnapshot] = []
         finished: list[VehicleTrack] = []
+        for track in self._lost:
+            track.age += 1
+            track.missed += 1
+            unseen_s = (stamp_ns + track.offset_ns - track.hits[-1].measured_ns) * 1e-9
+            left = not self._in_roi(track.position)
+            if left or unseen_s > config.reid_window_s:
+                finished.append(_finish(track, FinishReason.LOST))
+                snapshots.append(track.snapshot(stamp_ns, TrackState.FINISHED))
+            else:
+                lost.append(track)
+                snapshots.append(track.snapshot(stamp_ns, TrackState.LOST))
         for track in self._tracks:
             track.age += 1
             if track.track_id not in matched:
@@ -998,13 +1203,49 @@ class Tracker:
                 if not left and track.missed <= config.max_missed_tentative_frames:
                     live.append(track)
                     snapshots.append(track.snapshot(stamp_ns))
-            elif (left or track.missed_in_view > config.max_missed_frames
-                    or track.missed > config.max_hidden_frames):
+            elif self._gone(track) and self._absorbed_as_piece(track):
+                continue
+            elif left or (config.reid_window_s == 0 and self._gone(track)):
                 finished.append(_finish(track, FinishReason.LEFT_ROI if left
                                         else FinishReason.LOST))
                 snapshots.append(track.snapshot(stamp_ns, TrackState.FINISHED))
+            elif self._gone(track):
+                lost.append(track)
+                snapshots.append(track.snapshot(stamp_ns, TrackState.LOST))
             else:
                 live.append(track)
                 snapshots.append(track.snapshot(stamp_ns))
-        self._tracks = live
+        self._tracks, self._lost = live, lost
         return TrackerOutput(stamp_ns, tuple(snapshots), tuple(finished))
+
+    def _absorbed_as_piece(self, track: _Track) -> bool:
+        """Whether a short track that is gone was a piece of another vehicle, and is now
+        joined to it: in every frame they shared, in its lane and inside its full box
+        (grown by ``edge_tolerance_m``) as that vehicle's frames place it now (the front
+        of a truck whose middle a nearer one hid, tracked apart for a few frames)."""
+        config = self.config
+        if len(track.hits) >= config.merge_frames:
+            return False
+        mine = {h.detection.stamp_ns: h.extent for h in track.hits}
+        grow = config.edge_tolerance_m
+        for host in self._tracks + self._lost:
+            if host is track or not host.confirmed:
+                continue
+            shared = [i for i, h in enumerate(host.hits) if h.detection.stamp_ns in mine]
+            if len(shared) < max(config.min_hits, 0.6 * len(mine)):
+                continue
+            _, centres = _centres(host)
+            half = host.length_m / 2 + grow
+            pairs = [(mine[host.hits[i].detection.stamp_ns], host.hits[i].extent, centres[i, 0])
+                     for i in shared]
+            if all(piece.same_lane(seen, config.sensor_xy_m[1], config.merge_across_m)
+                   and x - half <= piece.lo and piece.hi <= x + half
+                   for piece, seen, x in pairs):
+                host.absorb(track, span=False)
+                return True
+        return False
+
+    def _gone(self, track: _Track) -> bool:
+        """Whether a confirmed track has missed too many frames to stay live."""
+        return (track.missed_in_view > self.config.max_missed_frames
+                or track.missed > self.config.max_hidden_frames)

@@ -26,17 +26,26 @@ class MatchGates:
 
     Attributes:
         max_dt_pass_s: Largest |t_pass difference| [s].
+        max_pass_offset_m: A pair outside the time gate is still allowed where the truth
+            vehicle's centre was this near x = 0 at the reported pass time: a vehicle
+            crawling in a queue across the line has a pass time only to seconds, its
+            position to centimetres [m].
         max_lateral_m: Largest |lateral difference| [m]; not checked where either is unknown.
         same_direction: Directions must agree; not checked where either is unknown (0).
+        min_time_overlap: For vehicles with no pass to match on (one standing in a queue
+            when the bag ends): the smallest intersection over union of the times seen.
 
     """
 
     max_dt_pass_s: float = 0.5
+    max_pass_offset_m: float = 1.0
     max_lateral_m: float = 2.0
     same_direction: bool = True
+    min_time_overlap: float = 0.3
 
     def __post_init__(self) -> None:
-        for name in ('max_dt_pass_s', 'max_lateral_m'):
+        for name in ('max_dt_pass_s', 'max_pass_offset_m', 'max_lateral_m',
+                     'min_time_overlap'):
             value = getattr(self, name)
             if not value > 0:
                 msg = f'MatchGates.{name} must be > 0, got {value!r}'
@@ -106,14 +115,25 @@ def candidate_pairs(reported: PassSet, truth: PassSet, gates: MatchGates
             np.array(costs, dtype=np.float64))
 
 
-def match_passes(reported: PassSet, truth: PassSet, gates: MatchGates | None = None
+def match_passes(reported: PassSet, truth: PassSet, gates: MatchGates | None = None,
+                 extra_pairs: tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]] | None = None,
                  ) -> npt.NDArray[np.int64]:
     """Match reports to truth one-to-one: (M, 2) rows of (report index, truth index).
 
-    Sorted by report index.
+    ``extra_pairs`` (report indices, truth indices) are allowed besides those inside the
+    gates, at the cost of their |t_pass difference|. Sorted by report index.
     """
     gates = gates or MatchGates()
     rows, cols, costs = candidate_pairs(reported, truth, gates)
+    if extra_pairs is not None and len(extra_pairs[0]):
+        known = set(zip(rows.tolist(), cols.tolist(), strict=True))
+        new = [(r, k) for r, k in zip(*(a.tolist() for a in extra_pairs), strict=True)
+               if (r, k) not in known]
+        if new:
+            extra_r, extra_k = (np.array(a, dtype=np.int64) for a in zip(*new, strict=True))
+            rows, cols = np.concatenate([rows, extra_r]), np.concatenate([cols, extra_k])
+            costs = np.concatenate(
+                [costs, np.abs(reported.t_pass_s[extra_r] - truth.t_pass_s[extra_k])])
     if len(rows) == 0:
         return np.zeros((0, 2), dtype=np.int64)
     n_rep, n_truth = len(reported), len(truth)
@@ -138,3 +158,25 @@ def match_passes(reported: PassSet, truth: PassSet, gates: MatchGates | None = N
                 pairs.append((int(r_ids[i]), int(t_ids[j])))
     pairs.sort()
     return np.array(pairs, dtype=np.int64).reshape(-1, 2)
+
+
+def match_intervals(reported: npt.NDArray[np.float64], reported_lateral: npt.NDArray[np.float64],
+                    truth: npt.NDArray[np.float64], truth_lateral: npt.NDArray[np.float64],
+                    gates: MatchGates | None = None) -> npt.NDArray[np.int64]:
+    """Match on the times seen, (N, 2) and (M, 2) rows of (first, last) [s]: one-to-one
+    pairs of (report index, truth index) with intersection over union of at least
+    ``gates.min_time_overlap`` and lateral positions within the gate, the largest total
+    overlap first. For vehicles that never pass x = 0 while recorded."""
+    gates = gates or MatchGates()
+    if len(reported) == 0 or len(truth) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    a, b = reported[:, None, :], truth[None, :, :]
+    inter = np.clip(np.minimum(a[..., 1], b[..., 1]) - np.maximum(a[..., 0], b[..., 0]), 0, None)
+    union = np.maximum(a[..., 1], b[..., 1]) - np.minimum(a[..., 0], b[..., 0])
+    iou = np.divide(inter, union, out=np.zeros_like(inter), where=union > 0)
+    lateral = np.abs(reported_lateral[:, None] - truth_lateral[None, :])
+    allowed = (iou >= gates.min_time_overlap) & ~(lateral > gates.max_lateral_m)
+    allowed &= np.isfinite(iou)
+    rows, cols = linear_sum_assignment(np.where(allowed, 1.0 - iou, 2.0))
+    keep = allowed[rows, cols]
+    return np.stack([rows[keep], cols[keep]], axis=1).astype(np.int64).reshape(-1, 2)

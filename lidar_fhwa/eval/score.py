@@ -17,9 +17,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .errors import ScoreInputError
-from .matching import MatchGates, PassSet, match_passes
+from .matching import MatchGates, PassSet, match_intervals, match_passes
 from .metrics import column_normalised, confusion_matrix, error_stats, row_normalised
 from .stages import RecordedStages, StageScoring, score_stages
 from .truth import GroundTruth, TruthCriteria, TruthVehicle
@@ -146,13 +147,34 @@ def _truth_passes(vehicles: Sequence[TruthVehicle], *, extrapolated: bool) -> Pa
                       [v.direction for v in vehicles], [v.lateral_m for v in vehicles])
 
 
+def _crawling_pairs(reported: PassSet, expected: Sequence[TruthVehicle], gates: MatchGates,
+                    ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """(report, truth) index pairs where the truth vehicle was within
+    ``gates.max_pass_offset_m`` of x = 0 at the reported pass, in its lane and direction."""
+    rows, cols = [], []
+    for k, v in enumerate(expected):
+        if v.t_first is None or v.t_last is None:
+            continue
+        t = reported.t_pass_s
+        near = np.flatnonzero((t >= v.t_first) & (t <= v.t_last))
+        for r in near:
+            x, y, _ = v.pose_at(float(t[r]))
+            if (abs(x) <= gates.max_pass_offset_m
+                    and not abs(y - reported.lateral_m[r]) > gates.max_lateral_m
+                    and not (gates.same_direction and reported.direction[r] * v.direction < 0)):
+                rows.append(int(r))
+                cols.append(k)
+    return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
+
+
 def match_report(report: Mapping[str, Any], truth: GroundTruth,
                  config: ScoreConfig | None = None) -> VehicleMatches:
     """Match the report's vehicles to the truth's (:func:`matching.match_passes`).
 
     Expected vehicles are matched first and don't-care ones only with the reports left, so
     a don't-care vehicle near an expected one cannot take its report. A don't-care vehicle
-    the bag cut off before it crossed x = 0 is matched on its extrapolated crossing.
+    the bag cut off before it crossed x = 0 is matched on its extrapolated crossing, and one
+    with none (standing) on the times it was seen.
     """
     config = config or ScoreConfig()
     vehicles = report['vehicles']
@@ -160,12 +182,26 @@ def match_report(report: Mapping[str, Any], truth: GroundTruth,
     others = [v for v in truth.vehicles if not v.is_expected(config.criteria)]
     reported = _report_passes(vehicles)
 
-    first = match_passes(reported, _truth_passes(expected, extrapolated=False), config.gates)
+    first = match_passes(reported, _truth_passes(expected, extrapolated=False), config.gates,
+                         _crawling_pairs(reported, expected, config.gates))
     hits = tuple((int(r), expected[k].id) for r, k in first)
     left = np.setdiff1d(np.arange(len(vehicles)), first[:, 0])
     rest = PassSet(reported.t_pass_s[left], reported.direction[left], reported.lateral_m[left])
     second = match_passes(rest, _truth_passes(others, extrapolated=True), config.gates)
     dont_care = tuple((int(left[r]), others[k].id) for r, k in second)
+    # What is left of both may be vehicles with no pass at all (standing in a queue as the
+    # bag ends): matched on the times they were seen.
+    left = np.setdiff1d(left, [left[r] for r, _ in second]).astype(np.int64)
+    unpaired = [v for v in others if v.id not in {t for _, t in dont_care}
+                and v.t_first is not None and v.t_last is not None]
+    third = match_intervals(
+        np.array([[_number(vehicles[r].get('t_first')) or np.nan,
+                   _number(vehicles[r].get('t_last')) or np.nan] for r in left],
+                 dtype=np.float64).reshape(-1, 2),
+        reported.lateral_m[left],
+        np.array([[v.t_first, v.t_last] for v in unpaired], dtype=np.float64).reshape(-1, 2),
+        np.array([v.lateral_m for v in unpaired], dtype=np.float64), config.gates)
+    dont_care += tuple((int(left[r]), unpaired[k].id) for r, k in third)
 
     matched = {r for r, _ in hits} | {r for r, _ in dont_care}
     false_positives = tuple(i for i in range(len(vehicles)) if i not in matched)

@@ -48,6 +48,7 @@ class SegmentationNode(StageNode):
         self.declare_parameter('sensor_model', 'VLP-32C')
         self.declare_parameter('clustering_method', 'adaptive_dbscan')
         self.declare_parameter('box_method', 'l_shape')
+        self.declare_parameter('warmup_frames', 10)
         self.declare_parameter('background_path', '')
         self.declare_parameter('save_background_path', '')
         self.declare_parameter('extrinsics', [0.0])
@@ -58,7 +59,8 @@ class SegmentationNode(StageNode):
             config = SegmentationConfig(
                 background=BackgroundConfig.for_sensor(str(param('sensor_model').value)),
                 clustering=ClusteringConfig(method=str(param('clustering_method').value)),
-                boxes=BoxFitConfig(method=str(param('box_method').value)))
+                boxes=BoxFitConfig(method=str(param('box_method').value)),
+                warmup_frames=int(param('warmup_frames').value))
             background_path = str(param('background_path').value)
             background = BackgroundModel.load(background_path) if background_path else None
         except (CoreError, OSError) as error:
@@ -153,7 +155,9 @@ class SegmentationNode(StageNode):
                   'foreground_points_mean': float(np.mean([s[1] for s in stats]))
                   if stats else 0.0,
                   'objects_mean': float(np.mean([s[2] for s in stats])) if stats else 0.0,
-                  'background_frames_learned': self._segmenter.background.frames_learned}
+                  'background_frames_learned': self._segmenter.background.frames_learned,
+                  'warming_up': (self._segmenter.background.frames_learned
+                                 < self._segmenter.config.warmup_frames)}
         diag = DiagnosticArray()
         diag.header.stamp = self.get_clock().now().to_msg()
         diag.status = [DiagnosticStatus(

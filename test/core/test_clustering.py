@@ -233,3 +233,24 @@ def test_a_bad_clustering_config_raises_naming_the_field(changes, match) -> None
 def test_a_bad_obstacle_filter_raises_naming_the_bounds(changes, match) -> None:
     with pytest.raises(ConfigError, match=match):
         replace(ObstacleFilter(), **changes)
+
+
+@pytest.mark.parametrize('method', CLUSTERING_METHODS)
+def test_vehicles_abreast_that_the_radius_joins_are_cut_apart_between_the_lanes(
+        method: str) -> None:
+    # Two vans 2.2 m wide in lanes 3.1 m apart leave a 0.9 m gap: under the 1 m radius
+    # across the road, so the clustering joins them; the cut between lanes parts them.
+    rng = np.random.default_rng(0)
+    vans = []
+    for lane_y in (5.5, 8.6):
+        v = np.zeros(2000, dtype=POINT_DTYPE)
+        v['x'] = rng.uniform(10.0, 15.5, len(v))
+        v['y'] = rng.uniform(lane_y - 1.1, lane_y + 1.1, len(v))
+        v['z'] = rng.uniform(0.3, 2.2, len(v))
+        vans.append(v)
+    points = np.concatenate(vans)
+    joined = cluster_points(points, ClusteringConfig(method=method, lane_split_width_m=0.0))
+    assert len(joined.clusters) == 1
+    result = cluster_points(points, ClusteringConfig(method=method))
+    assert sorted(len(c) for c in result.clusters) == [2000, 2000]
+    assert all(len(np.unique(c // 2000)) == 1 for c in result.clusters)

@@ -241,9 +241,25 @@ def test_a_vehicle_hidden_for_several_frames_keeps_its_id(truck_scale: Pass,
     assert during == [TrackState.LOST] * hidden_frames
 
 
-def test_a_longer_occlusion_in_plain_view_finishes_the_track_and_starts_another(
+def test_a_vehicle_back_after_a_longer_occlusion_in_plain_view_keeps_its_id(
         truck_scale: Pass) -> None:
     config = TrackerConfig(max_missed_frames=5)
+    vehicle_id = 1
+    seen = [i for i, f in enumerate(truck_scale.frames) if vehicle_id in f.detections]
+    gap = range(seen[50], seen[50] + 20)
+    frames = [Frame(f.stamp_ns, {v: d for v, d in f.detections.items()
+                                 if not (v == vehicle_id and i in gap)})
+              for i, f in enumerate(truck_scale.frames)]
+    finished, outputs = run(frames, config)
+    track = one_track_each(finished, seen_vehicles(frames))[vehicle_id]
+    assert track.hits == len(seen) - len(gap)
+    states = [s.state for i in gap for s in outputs[i].tracks if s.track_id == track.track_id]
+    assert states == [TrackState.LOST] * len(gap)
+
+
+def test_without_re_identification_a_longer_occlusion_finishes_the_track_and_starts_another(
+        truck_scale: Pass) -> None:
+    config = TrackerConfig(max_missed_frames=5, reid_window_s=0.0)
     vehicle_id = 1
     seen = [i for i, f in enumerate(truck_scale.frames) if vehicle_id in f.detections]
     gap = range(seen[50], seen[50] + 8)
@@ -303,6 +319,26 @@ def test_a_standing_queue_the_clustering_joins_into_one_cluster_stays_two_tracks
     tracks = one_track_each(finished, [0, 1])
     assert tracks[0].length_m == pytest.approx(10.0, abs=0.3)
     assert tracks[1].hits == 80
+
+
+def test_cars_abreast_that_the_clustering_joins_for_a_while_stay_two_tracks() -> None:
+    rng = np.random.default_rng(3)
+    cars = [Vehicle.constant_speed(0, draw_vehicle('sedan', rng), lane_y_m=5.5, x0_m=-45.0,
+                                   speed_mps=15.0),
+            Vehicle.constant_speed(1, draw_vehicle('sedan', rng), lane_y_m=9.0, x0_m=-44.5,
+                                   speed_mps=15.0)]
+    scene = ray_cast_pass(cars, 60)
+    frames = []
+    for i, frame in enumerate(scene.frames):
+        if 25 <= i < 35 and len(frame.detections) == 2:
+            joined = np.concatenate([d.points for d in frame.detections.values()])
+            frame = Frame(frame.stamp_ns, {0: Detection(frame.stamp_ns, box_of(joined), joined)})
+        frames.append(frame)
+    finished, _ = run(frames)
+    tracks = one_track_each(finished, [0, 1])
+    for v, car in scene.vehicles.items():
+        assert tracks[v].lateral_offset_m == pytest.approx(car.lane_y_m, abs=1.0)
+        assert tracks[v].speed_mps == pytest.approx(15.0, abs=0.5)
 
 
 # --- hard single cases ------------------------------------------------------------------------

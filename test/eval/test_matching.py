@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lidar_fhwa.eval.errors import EvalConfigError
-from lidar_fhwa.eval.matching import MatchGates, PassSet, match_passes
+from lidar_fhwa.eval.matching import MatchGates, PassSet, match_intervals, match_passes
 
 
 def passes(times: list[float | None], direction: list[int | None] | None = None,
@@ -53,3 +53,22 @@ def test_separate_groups_of_a_long_run_are_matched_alike() -> None:
 def test_gates_that_allow_nothing_are_refused() -> None:
     with pytest.raises(EvalConfigError, match=r'max_dt_pass_s must be > 0, got 0'):
         MatchGates(max_dt_pass_s=0)
+
+
+def test_vehicles_with_no_pass_match_on_the_times_they_were_seen() -> None:
+    # Two cars standing in a queue as the bag ends, and a report of each, seen a little
+    # later and shorter than the truth; a third report overlaps neither enough.
+    truth = np.array([[10.0, 60.0], [30.0, 60.0]])
+    reported = np.array([[32.0, 59.9], [11.0, 59.9], [0.0, 12.0]])
+    pairs = match_intervals(reported, np.array([6.0, 6.1, 6.0]), truth, np.array([6.0, 6.0]))
+    assert pairs.tolist() == [[0, 1], [1, 0]]
+    # Another lane is not the same vehicle, however well the times agree.
+    assert len(match_intervals(reported[:1], np.array([9.6]), truth[1:], np.array([6.0]))) == 0
+    assert len(match_intervals(reported[:0], np.zeros(0), truth, np.zeros(2))) == 0
+
+
+def test_extra_pairs_outside_the_time_gate_are_allowed_and_cost_their_time_difference() -> None:
+    reported, truth = passes([10.0, 50.0]), passes([30.0, 50.2])
+    assert match_passes(reported, truth).tolist() == [[1, 1]]
+    extra = (np.array([0]), np.array([0]))
+    assert match_passes(reported, truth, extra_pairs=extra).tolist() == [[0, 0], [1, 1]]

@@ -78,6 +78,9 @@ def test_malformed_clouds_are_counted_drops_and_good_ones_still_pass(ros, graph_
         while not road and time.monotonic() < deadline:
             pub.publish(cloud(good))
             rclpy.spin_once(ros, timeout_sec=0.2)
+        settle = time.monotonic() + 1.0  # warm-up frames still on their way count as such
+        while time.monotonic() < settle:
+            rclpy.spin_once(ros, timeout_sec=0.1)
         warm_up = len(road)
         for msg in [*bad, cloud(nan), cloud(good)]:
             pub.publish(msg)
