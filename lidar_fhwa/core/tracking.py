@@ -122,6 +122,11 @@ class TrackerConfig:
         measurement_sigma_along_m, measurement_sigma_across_m: Measurement noise [m].
         heading_min_speed_mps: Above this speed along road x the reported heading turns to
             the direction of travel (0 or pi) [m/s].
+        min_hits_without_pass: A finished track that never crossed x = 0 while seen is a
+            vehicle only with this many hits. Shorter ones are, beside a busy road, pieces
+            of vehicles glimpsed between nearer ones whose own tracks count them, and a
+            pass extrapolated from a few frames is a guess; they are counted as dropped
+            fragments.
         reid_window_s: A confirmed track lost as above waits this long (state lost) for
             its vehicle to come back before it is finished: a young track that appears
             inside its predicted box, at its speed, continues it under its id (a vehicle
@@ -168,6 +173,7 @@ class TrackerConfig:
     measurement_sigma_along_m: float = 0.3
     measurement_sigma_across_m: float = 0.2
     heading_min_speed_mps: float = 1.0
+    min_hits_without_pass: int = 10
     reid_window_s: float = 3.0
     reid_accel_mps2: float = 1.0
     max_width_m: float = 3.0
@@ -179,7 +185,8 @@ class TrackerConfig:
     def __post_init__(self) -> None:
         """Check every value once, naming the field."""
         counts = ('min_hits', 'merge_frames', 'end_fit_frames')
-        integers = ('max_missed_frames', 'max_hidden_frames', 'max_missed_tentative_frames')
+        integers = ('max_missed_frames', 'max_hidden_frames', 'max_missed_tentative_frames',
+                    'min_hits_without_pass')
         positive = ('gate_along_m', 'gate_across_m', 'max_gate_along_m', 'max_gate_across_m',
                     'merge_across_m', 'max_speed_mps', 'max_width_m', 'lateral_speed_sigma_mps',
                     'accel_sigma_along_mps2', 'accel_sigma_across_mps2',
@@ -892,6 +899,7 @@ class Tracker:
         self._last_stamp_ns: int | None = None
         self._together: dict[tuple[int, int], _Together] = {}
         self._lost: list[_Track] = []
+        self.fragments_dropped = 0
         self._group_views: dict[tuple[int, ...], tuple[_Extent, tuple[bool, bool]]] = {}
 
     def update(self, stamp_ns: int, detections: Sequence[Detection]) -> TrackerOutput:
@@ -944,12 +952,20 @@ class Tracker:
 
         The tracker is empty afterwards (and still expects later stamps).
         """
-        finished = tuple(sorted(
+        finished = sorted(
             (*(_finish(t, FinishReason.LOST) for t in self._lost),
              *(_finish(t, FinishReason.END_OF_STREAM) for t in self._tracks if t.confirmed)),
-            key=lambda v: v.track_id))
+            key=lambda v: v.track_id)
         self._tracks, self._lost, self._together = [], [], {}
-        return finished
+        return tuple(self._vehicles(finished))
+
+    def _vehicles(self, finished: list[VehicleTrack]) -> list[VehicleTrack]:
+        """The finished tracks that are vehicles: a short one that never crossed x = 0
+        while seen is counted in ``fragments_dropped`` instead."""
+        vehicles = [v for v in finished if not v.pass_time_extrapolated
+                    or v.hits >= self.config.min_hits_without_pass]
+        self.fragments_dropped += len(finished) - len(vehicles)
+        return vehicles
 
     # the steps
     def _check_frame(self, stamp_ns: int, detections: Sequence[Detection]) -> int:
@@ -1216,7 +1232,7 @@ class Tracker:
                 live.append(track)
                 snapshots.append(track.snapshot(stamp_ns))
         self._tracks, self._lost = live, lost
-        return TrackerOutput(stamp_ns, tuple(snapshots), tuple(finished))
+        return TrackerOutput(stamp_ns, tuple(snapshots), tuple(self._vehicles(finished)))
 
     def _absorbed_as_piece(self, track: _Track) -> bool:
         """Whether a short track that is gone was a piece of another vehicle, and is now

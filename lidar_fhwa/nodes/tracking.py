@@ -107,6 +107,7 @@ class TrackingNode(StageNode):
         latency, self._latency_s = self._latency_s, []
         values = {'frames': self.frames, 'frames_not_tracked': self.drops.total,
                   'live_tracks': self._live, 'vehicles': self.vehicles,
+                  'fragments_dropped': self._tracker.fragments_dropped,
                   'latency_ms_max': 1e3 * max(latency) if latency else 0.0}
         diag = DiagnosticArray()
         diag.header.stamp = self.get_clock().now().to_msg()

@@ -274,13 +274,18 @@ def test_without_re_identification_a_longer_occlusion_finishes_the_track_and_sta
 
 # --- two vehicles close together --------------------------------------------------------------
 
-def test_two_cars_side_by_side_in_adjacent_lanes_are_two_tracks() -> None:
+def cars_abreast() -> Pass:
+    """Two sedans side by side at 15 m/s, in lanes 3.5 m apart."""
     rng = np.random.default_rng(3)
     cars = [Vehicle.constant_speed(0, draw_vehicle('sedan', rng), lane_y_m=5.5, x0_m=-45.0,
                                    speed_mps=15.0),
             Vehicle.constant_speed(1, draw_vehicle('sedan', rng), lane_y_m=9.0, x0_m=-44.5,
                                    speed_mps=15.0)]
-    scene = ray_cast_pass(cars, 60)
+    return ray_cast_pass(cars, 60)
+
+
+def test_two_cars_side_by_side_in_adjacent_lanes_are_two_tracks() -> None:
+    scene = cars_abreast()
     finished, _ = run(scene.frames)
     tracks = one_track_each(finished, [0, 1])
     for v, car in scene.vehicles.items():
@@ -322,12 +327,7 @@ def test_a_standing_queue_the_clustering_joins_into_one_cluster_stays_two_tracks
 
 
 def test_cars_abreast_that_the_clustering_joins_for_a_while_stay_two_tracks() -> None:
-    rng = np.random.default_rng(3)
-    cars = [Vehicle.constant_speed(0, draw_vehicle('sedan', rng), lane_y_m=5.5, x0_m=-45.0,
-                                   speed_mps=15.0),
-            Vehicle.constant_speed(1, draw_vehicle('sedan', rng), lane_y_m=9.0, x0_m=-44.5,
-                                   speed_mps=15.0)]
-    scene = ray_cast_pass(cars, 60)
+    scene = cars_abreast()
     frames = []
     for i, frame in enumerate(scene.frames):
         if 25 <= i < 35 and len(frame.detections) == 2:
@@ -466,14 +466,29 @@ def frames_of(lanes: dict[int, tuple[float, int, int]], frames: int) -> list[Fra
 
 def test_finish_all_flushes_live_confirmed_tracks_and_drops_tentative_ones() -> None:
     tracker = Tracker()
-    frames = frames_of({0: (5.5, 0, 5), 1: (9.0, 4, 5)}, 6)
+    frames = frames_of({0: (5.5, 0, 24), 1: (9.0, 23, 24)}, 25)  # 0 crosses x = 0 at 20
     for f in frames:
         assert not tracker.update(f.stamp_ns, list(f.detections.values())).finished
     (track,) = tracker.finish_all()
     assert vehicles_in(track).keys() == {0}
     assert track.finish_reason == FinishReason.END_OF_STREAM
-    assert track.hits == 6
+    assert track.hits == 25 and not track.pass_time_extrapolated
     assert not tracker.update(frames[-1].stamp_ns + 100_000_000, []).tracks
+
+
+def test_a_short_track_that_never_crossed_the_line_is_a_dropped_fragment() -> None:
+    # 6 frames far up the road (a piece glimpsed between nearer vehicles), then gone.
+    tracker = Tracker()
+    outputs = [tracker.update(f.stamp_ns, list(f.detections.values()))
+               for f in frames_of({0: (5.5, 0, 5)}, 60)]
+    assert [v for o in outputs for v in o.finished] == [] and tracker.finish_all() == ()
+    assert tracker.fragments_dropped == 1
+    # Seen long enough, the same track is a vehicle with an extrapolated pass.
+    tracker = Tracker(TrackerConfig(min_hits_without_pass=6))
+    outputs = [tracker.update(f.stamp_ns, list(f.detections.values()))
+               for f in frames_of({0: (5.5, 0, 5)}, 60)]
+    (vehicle,) = [v for o in outputs for v in o.finished]
+    assert vehicle.pass_time_extrapolated and tracker.fragments_dropped == 0
 
 
 def test_a_track_seen_in_fewer_frames_than_min_hits_is_never_a_vehicle() -> None:
