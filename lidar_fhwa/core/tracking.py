@@ -783,9 +783,10 @@ def _pass_time(times_s: FloatArray, xs: FloatArray, vx: float, direction: int,
     return float(times_s[nearest] - xs[nearest] / vx), True
 
 
-class _CompleteViews:
-    """Where the centre was, from the frames that showed the whole vehicle: linear
-    between them, and beyond them the line through the nearest ``fit_frames``."""
+class _KnownPositions:
+    """A coordinate known at some times (the centre in frames that showed the whole
+    vehicle, or in frames that measured an end): linear between them, and beyond them the
+    line through the nearest ``fit_frames``."""
 
     def __init__(self, times_s: FloatArray, x_m: FloatArray, fit_frames: int) -> None:
         self.times_s, self.x_m, self.fit_frames = times_s, x_m, fit_frames
@@ -817,7 +818,7 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray]:
                          for h in hits])
     # Frames that showed the whole vehicle place it exactly; they are the reference for
     # which end every other frame showed (the live choice had only the frames before).
-    reference = _CompleteViews(times[complete], np.array(
+    reference = _KnownPositions(times[complete], np.array(
         [(h.extent.lo + h.extent.hi) / 2 for h in hits])[complete], config.end_fit_frames)
     for i, hit in enumerate(hits):
         # Each frame's centre from its anchor end, now that the whole length is known.
@@ -839,8 +840,11 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray]:
     for axis, measured in enumerate((np.array([h.measured_x for h in hits]),
                                      np.array([h.measured_y for h in hits]))):
         if measured.any() and not measured.all():
-            centres[~measured, axis] = np.interp(times[~measured], times[measured],
-                                                 centres[measured, axis])
+            known = _KnownPositions(times[measured], centres[measured, axis],
+                                    config.end_fit_frames)
+            centres[~measured, axis] = (
+                [known.at(float(t)) for t in times[~measured]] if known.known
+                else centres[measured, axis][0])
     return times, centres
 
 
