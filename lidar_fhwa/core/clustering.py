@@ -192,6 +192,10 @@ class ClusteringConfig:
             too wide: lanes are 3.5 m apart, so two vehicles abreast leave a gap of about
             a metre, just the radius across the road [m]. 0 never cuts.
         lane_split_min_gap_m: The narrowest gap such a cut is made at [m].
+        queue_split_length_m: Likewise along the road: a cluster longer than this (a triple
+            is 30 m) is a standing queue the radius joined, cut at its widest gaps in road
+            x; the obstacle filter would drop it whole [m]. 0 never cuts.
+        queue_split_min_gap_m: The narrowest gap such a cut is made at [m].
         obstacle_filter: The bounds a cluster must meet.
 
     """
@@ -213,6 +217,8 @@ class ClusteringConfig:
     optics_extraction: str = 'outermost'
     lane_split_width_m: float = 3.2
     lane_split_min_gap_m: float = 0.3
+    queue_split_length_m: float = 32.0
+    queue_split_min_gap_m: float = 0.5
     obstacle_filter: ObstacleFilter = field(default_factory=ObstacleFilter)
 
     def __post_init__(self) -> None:
@@ -227,7 +233,8 @@ class ClusteringConfig:
             if not (math.isfinite(value) and value > 0):
                 msg = f'ClusteringConfig.{name} must be finite and > 0, got {value!r}'
                 raise ConfigError(msg)
-        for name in ('lane_split_width_m', 'lane_split_min_gap_m'):
+        for name in ('lane_split_width_m', 'lane_split_min_gap_m', 'queue_split_length_m',
+                     'queue_split_min_gap_m'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 msg = f'ClusteringConfig.{name} must be finite and >= 0, got {value!r}'
@@ -441,19 +448,19 @@ def cluster_labels(xy: npt.ArrayLike, config: ClusteringConfig) -> IntArray:
     return np.asarray(labels, dtype=np.int64)[inverse]
 
 
-def split_across_lanes(y: npt.NDArray[np.float64], indices: IntArray,
-                       config: ClusteringConfig) -> list[IntArray]:
-    """``indices`` (one cluster) cut at its widest gaps in road ``y`` until no piece is
-    wider than ``config.lane_split_width_m`` or no gap is ``lane_split_min_gap_m`` wide."""
-    if config.lane_split_width_m == 0:
+def split_at_gaps(values: npt.NDArray[np.float64], indices: IntArray, max_extent_m: float,
+                  min_gap_m: float) -> list[IntArray]:
+    """``indices`` (one cluster) cut at the widest gaps of ``values`` (one road axis) until
+    no piece spans more than ``max_extent_m`` or no gap is ``min_gap_m`` wide; 0 never
+    cuts."""
+    if max_extent_m == 0:
         return [indices]
     pieces, todo = [], [indices]
     while todo:
         piece = todo.pop()
-        order = np.argsort(y[piece], kind='stable')
-        gaps = np.diff(y[piece][order])
-        if np.ptp(y[piece]) <= config.lane_split_width_m or gaps.max(
-                initial=0.0) < config.lane_split_min_gap_m:
+        order = np.argsort(values[piece], kind='stable')
+        gaps = np.diff(values[piece][order])
+        if np.ptp(values[piece]) <= max_extent_m or gaps.max(initial=0.0) < min_gap_m:
             pieces.append(piece)
             continue
         cut = int(np.argmax(gaps)) + 1
@@ -486,7 +493,11 @@ def cluster_points(points: npt.ArrayLike | npt.NDArray[np.void],
         if label < 0:
             noise = group
             continue
-        for indices in split_across_lanes(xyz[:, 1], group, config):
+        pieces = [lane for queue in split_at_gaps(xyz[:, 0], group, config.queue_split_length_m,
+                                                  config.queue_split_min_gap_m)
+                  for lane in split_at_gaps(xyz[:, 1], queue, config.lane_split_width_m,
+                                            config.lane_split_min_gap_m)]
+        for indices in pieces:
             size = measure_cluster(xyz[indices])
             reason = config.obstacle_filter.rejection(size)
             if reason is None:

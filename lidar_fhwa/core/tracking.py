@@ -117,6 +117,8 @@ class TrackerConfig:
         merge_gap_change_m: Largest change of their gap over ``merge_frames`` (rigid) [m].
         max_speed_mps: The initial along-road speed uncertainty is half of this [m/s].
         lateral_speed_sigma_mps: Initial across-road speed uncertainty [m/s].
+        max_lateral_speed_mps: The filter's across-road speed is held within this: a lane
+            change is about 1 m/s [m/s].
         accel_sigma_along_mps2, accel_sigma_across_mps2: White-noise acceleration of the
             constant-velocity model [m/s^2].
         measurement_sigma_along_m, measurement_sigma_across_m: Measurement noise [m].
@@ -168,6 +170,7 @@ class TrackerConfig:
     merge_gap_change_m: float = 0.5
     max_speed_mps: float = 45.0
     lateral_speed_sigma_mps: float = 1.0
+    max_lateral_speed_mps: float = 1.5
     accel_sigma_along_mps2: float = 3.0
     accel_sigma_across_mps2: float = 1.0
     measurement_sigma_along_m: float = 0.3
@@ -188,7 +191,8 @@ class TrackerConfig:
         integers = ('max_missed_frames', 'max_hidden_frames', 'max_missed_tentative_frames',
                     'min_hits_without_pass')
         positive = ('gate_along_m', 'gate_across_m', 'max_gate_along_m', 'max_gate_across_m',
-                    'merge_across_m', 'max_speed_mps', 'max_width_m', 'lateral_speed_sigma_mps',
+                    'merge_across_m', 'max_speed_mps', 'max_width_m', 'max_lateral_speed_mps',
+                    'lateral_speed_sigma_mps',
                     'accel_sigma_along_mps2', 'accel_sigma_across_mps2',
                     'measurement_sigma_along_m', 'measurement_sigma_across_m')
         for name in counts + integers:
@@ -648,6 +652,10 @@ class _Track:
         if rows:
             self.kf.update(np.array(values).reshape(-1, 1), R=self.R[np.ix_(rows, rows)],
                            H=self.kf.H[rows])
+        # A vehicle's near side sliding into a nearer one's shadow looks like sideways
+        # motion; no vehicle moves across the road faster than a lane change.
+        limit = config.max_lateral_speed_mps
+        self.kf.x[3, 0] = min(max(float(self.kf.x[3, 0]), -limit), limit)
         self.z_min_m = min(self.z_min_m, detection.box.z_min_m)
         self.z_max_m = max(self.z_max_m, detection.box.z_max_m)
         self.hits.append(_Hit(detection, measured_ns, extent, anchor, match.hidden,

@@ -254,3 +254,25 @@ def test_vehicles_abreast_that_the_radius_joins_are_cut_apart_between_the_lanes(
     result = cluster_points(points, ClusteringConfig(method=method))
     assert sorted(len(c) for c in result.clusters) == [2000, 2000]
     assert all(len(np.unique(c // 2000)) == 1 for c in result.clusters)
+
+
+@pytest.mark.parametrize('method', ('dbscan', 'adaptive_dbscan'))
+def test_a_standing_queue_joined_longer_than_any_vehicle_is_cut_not_dropped(method) -> None:
+    # A 20 m truck and three cars nose to tail, 1.2 m apart: under the along-road radius,
+    # one 37 m cluster, longer than the 32 m the obstacle filter passes here.
+    rng = np.random.default_rng(1)
+    bodies = [(0.0, 20.0), (21.2, 25.7), (26.9, 31.4), (32.6, 37.1)]
+    parts = []
+    for lo, hi in bodies:
+        p = np.zeros(1500, dtype=POINT_DTYPE)
+        p['x'], p['y'] = rng.uniform(lo, hi, len(p)), rng.uniform(4.6, 6.4, len(p))
+        p['z'] = rng.uniform(0.3, 2.0, len(p))
+        parts.append(p)
+    queue = np.concatenate(parts)
+    strict = ObstacleFilter(max_length_m=32.0)
+    whole = cluster_points(queue, ClusteringConfig(method=method, queue_split_length_m=0.0,
+                                                   obstacle_filter=strict))
+    assert whole.clusters == () and len(whole.rejected) == 1
+    cut = cluster_points(queue, ClusteringConfig(method=method, obstacle_filter=strict))
+    assert sum(len(c) for c in cut.clusters) == len(queue)
+    assert all(np.ptp(queue['x'][c]) <= 32.0 for c in cut.clusters)
