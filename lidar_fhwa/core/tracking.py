@@ -129,6 +129,9 @@ class TrackerConfig:
             of vehicles glimpsed between nearer ones whose own tracks count them, and a
             pass extrapolated from a few frames is a guess; they are counted as dropped
             fragments.
+        piece_share: A track that ends with this share of its frames inside the full box
+            of a vehicle tracked longer, in its lane, was a piece of it (see
+            ``Tracker._merged_as_piece``).
         reid_window_s: A confirmed track lost as above waits this long (state lost) for
             its vehicle to come back before it is finished: a young track that appears
             inside its predicted box, at its speed, continues it under its id (a vehicle
@@ -177,6 +180,7 @@ class TrackerConfig:
     measurement_sigma_across_m: float = 0.2
     heading_min_speed_mps: float = 1.0
     min_hits_without_pass: int = 10
+    piece_share: float = 0.8
     reid_window_s: float = 3.0
     reid_accel_mps2: float = 1.0
     max_width_m: float = 3.0
@@ -912,6 +916,7 @@ class Tracker:
         self._together: dict[tuple[int, int], _Together] = {}
         self._lost: list[_Track] = []
         self.fragments_dropped = 0
+        self._recent: list[VehicleTrack] = []
         self._group_views: dict[tuple[int, ...], tuple[_Extent, tuple[bool, bool]]] = {}
 
     def update(self, stamp_ns: int, detections: Sequence[Detection]) -> TrackerOutput:
@@ -964,12 +969,18 @@ class Tracker:
 
         The tracker is empty afterwards (and still expects later stamps).
         """
-        finished = sorted(
-            (*(_finish(t, FinishReason.LOST) for t in self._lost),
-             *(_finish(t, FinishReason.END_OF_STREAM) for t in self._tracks if t.confirmed)),
-            key=lambda v: v.track_id)
+        reasons = {id(t): FinishReason.LOST for t in self._lost}
+        ending = sorted((t for t in self._lost + self._tracks if t.confirmed),
+                        key=lambda t: len(t.hits))
+        finished = []
+        for track in ending:  # shortest first: a piece joins a longer track still here
+            self._tracks = [t for t in self._tracks if t is not track]
+            self._lost = [t for t in self._lost if t is not track]
+            if not self._merged_as_piece(track):
+                finished.append(_finish(track, reasons.get(id(track),
+                                                           FinishReason.END_OF_STREAM)))
         self._tracks, self._lost, self._together = [], [], {}
-        return tuple(self._vehicles(finished))
+        return tuple(self._vehicles(sorted(finished, key=lambda v: v.track_id)))
 
     def _vehicles(self, finished: list[VehicleTrack]) -> list[VehicleTrack]:
         """The finished tracks that are vehicles: a short one that never crossed x = 0
@@ -977,6 +988,10 @@ class Tracker:
         vehicles = [v for v in finished if not v.pass_time_extrapolated
                     or v.hits >= self.config.min_hits_without_pass]
         self.fragments_dropped += len(finished) - len(vehicles)
+        # Kept a while: a piece of one of them may end later.
+        if self._last_stamp_ns is not None:
+            keep_ns = self._last_stamp_ns - round(2 * self.config.reid_window_s * 1e9)
+            self._recent = [v for v in self._recent if v.t_last_ns >= keep_ns] + vehicles
         return vehicles
 
     # the steps
@@ -1214,6 +1229,8 @@ class Tracker:
             track.missed += 1
             unseen_s = (stamp_ns + track.offset_ns - track.hits[-1].measured_ns) * 1e-9
             left = not self._in_roi(track.position)
+            if (left or unseen_s > config.reid_window_s) and self._merged_as_piece(track):
+                continue
             if left or unseen_s > config.reid_window_s:
                 finished.append(_finish(track, FinishReason.LOST))
                 snapshots.append(track.snapshot(stamp_ns, TrackState.FINISHED))
@@ -1231,7 +1248,7 @@ class Tracker:
                 if not left and track.missed <= config.max_missed_tentative_frames:
                     live.append(track)
                     snapshots.append(track.snapshot(stamp_ns))
-            elif self._gone(track) and self._absorbed_as_piece(track):
+            elif (left or self._gone(track)) and self._merged_as_piece(track):
                 continue
             elif left or (config.reid_window_s == 0 and self._gone(track)):
                 finished.append(_finish(track, FinishReason.LEFT_ROI if left
@@ -1246,30 +1263,46 @@ class Tracker:
         self._tracks, self._lost = live, lost
         return TrackerOutput(stamp_ns, tuple(snapshots), tuple(self._vehicles(finished)))
 
-    def _absorbed_as_piece(self, track: _Track) -> bool:
-        """Whether a short track that is gone was a piece of another vehicle, and is now
-        joined to it: in every frame they shared, in its lane and inside its full box
-        (grown by ``edge_tolerance_m``) as that vehicle's frames place it now (the front
-        of a truck whose middle a nearer one hid, tracked apart for a few frames)."""
+    def _merged_as_piece(self, track: _Track) -> bool:
+        """Whether a confirmed track that ends was a piece of a vehicle tracked longer:
+        inside that vehicle's full box (grown by ``edge_tolerance_m``), as its own frames
+        place it, in ``piece_share`` of the piece's frames, and in its lane. Beside a busy
+        road that is the part of a far-lane vehicle glimpsed between nearer ones, or a
+        trailer tracked apart. The piece joins the vehicle if it is still tracked, else it
+        is counted in ``fragments_dropped``."""
         config = self.config
-        if len(track.hits) >= config.merge_frames:
-            return False
-        mine = {h.detection.stamp_ns: h.extent for h in track.hits}
-        grow = config.edge_tolerance_m
-        for host in self._tracks + self._lost:
-            if host is track or not host.confirmed:
+        times = np.array([h.measured_ns for h in track.hits], dtype=np.int64)
+        window_ns = round(config.reid_window_s * 1e9)
+        hosts: list[_Track | VehicleTrack] = [
+            t for t in self._tracks + self._lost
+            if t is not track and t.confirmed and len(t.hits) >= len(track.hits)]
+        hosts += [v for v in self._recent if v.hits >= len(track.hits)]
+        for host in hosts:
+            if isinstance(host, _Track):
+                host_ns = np.array([h.measured_ns for h in host.hits], dtype=np.int64)
+                centres = _centres(host)[1]
+            else:
+                host_ns, centres = host.measured_ns, host.centres_m
+            if times[0] > host_ns[-1] + window_ns or times[-1] < host_ns[0] - window_ns:
                 continue
-            shared = [i for i, h in enumerate(host.hits) if h.detection.stamp_ns in mine]
-            if len(shared) < max(config.min_hits, 0.6 * len(mine)):
-                continue
-            _, centres = _centres(host)
-            half = host.length_m / 2 + grow
-            pairs = [(mine[host.hits[i].detection.stamp_ns], host.hits[i].extent, centres[i, 0])
-                     for i in shared]
-            if all(piece.same_lane(seen, config.sensor_xy_m[1], config.merge_across_m)
-                   and x - half <= piece.lo and piece.hi <= x + half
-                   for piece, seen, x in pairs):
-                host.absorb(track, span=False)
+            t_s = (host_ns - host_ns[0]) * 1e-9
+            along = _KnownPositions(t_s, centres[:, 0], config.end_fit_frames)
+            half_length = host.length_m / 2 + config.edge_tolerance_m
+            inside = 0
+            for hit in track.hits:
+                at_s = (hit.measured_ns - host_ns[0]) * 1e-9
+                x = along.at(at_s) if along.known else float(centres[0, 0])
+                y = float(np.interp(at_s, t_s, centres[:, 1]))
+                box = _Extent(x - host.length_m / 2, x + host.length_m / 2,
+                              y - host.width_m / 2, y + host.width_m / 2)
+                e = hit.extent
+                inside += bool(e.same_lane(box, config.sensor_xy_m[1], config.merge_across_m)
+                               and x - half_length <= e.lo and e.hi <= x + half_length)
+            if inside >= config.piece_share * len(track.hits):
+                if isinstance(host, _Track):
+                    host.absorb(track, span=False)
+                else:
+                    self.fragments_dropped += 1
                 return True
         return False
 
