@@ -257,6 +257,8 @@ class VehicleTrack:
             frame (cab and trailer) joined, points in the road frame.
         measured_ns: (N,) int64 when each detection was measured: stamp plus the mean time
             offset of its points [ns].
+        measures_motion: (N,) whether that centre was placed from an end of the vehicle
+            seen, not from the edge of a nearer one's shadow: the speed fits use these.
         centres_m: (N, 2) road x-y of the full box's centre at each detection, placed from
             its anchor edge with the final length: a per-frame motion prior [m].
         velocity_mps: Mean (vx, vy): the centre's displacement between the first and the
@@ -278,6 +280,7 @@ class VehicleTrack:
     detections: tuple[Detection, ...] = field(repr=False)
     measured_ns: npt.NDArray[np.int64] = field(repr=False)
     centres_m: FloatArray = field(repr=False)
+    measures_motion: npt.NDArray[np.bool_] = field(repr=False)
     velocity_mps: tuple[float, float]
     pass_time_ns: int
     pass_time_extrapolated: bool
@@ -316,7 +319,8 @@ class VehicleTrack:
         time (the three nearest if fewer): what a loop detector at the sensor would read,
         where the mean velocity of a vehicle that slowed or stopped in view would not.
         """
-        t = (self.measured_ns - self.pass_time_ns).astype(np.float64) * 1e-9
+        usable = np.flatnonzero(self.measures_motion)
+        t = (self.measured_ns[usable] - self.pass_time_ns).astype(np.float64) * 1e-9
         if t.size < 2:
             return self.speed_mps
         near = np.flatnonzero(np.abs(t) <= window_s)
@@ -324,7 +328,7 @@ class VehicleTrack:
             near = np.argsort(np.abs(t))[:3]
         if np.ptp(t[near]) <= 0:
             return self.speed_mps
-        return float(abs(np.polyfit(t[near], self.centres_m[near, 0], 1)[0]))
+        return float(abs(np.polyfit(t[near], self.centres_m[usable[near], 0], 1)[0]))
 
 
 @dataclass(frozen=True)
@@ -818,9 +822,11 @@ class _KnownPositions:
         return float(slope * t_s + intercept)
 
 
-def _centres(track: _Track) -> tuple[FloatArray, FloatArray]:
-    """Times since the first hit [s] and the full box's centre at each hit [m], placed
-    from the end of each detection that its whole-vehicle frames say it showed."""
+def _centres(track: _Track) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool_]]:
+    """Times since the first hit [s], the full box's centre at each hit [m], placed from
+    the end of each detection that its whole-vehicle frames say it showed, and which of
+    them measure the vehicle's motion: an end seen (not the edge of a nearer vehicle's
+    shadow, which moves at its own speed), where three or more hits have one."""
     config, hits, length = track.config, track.hits, track.length_m
     t0 = hits[0].measured_ns
     times = np.array([(h.measured_ns - t0) * 1e-9 for h in hits])
@@ -832,6 +838,7 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray]:
     # which end every other frame showed (the live choice had only the frames before).
     reference = _KnownPositions(times[complete], np.array(
         [(h.extent.lo + h.extent.hi) / 2 for h in hits])[complete], config.end_fit_frames)
+    real_end = np.zeros(len(hits), dtype=bool)
     for i, hit in enumerate(hits):
         # Each frame's centre from its anchor end, now that the whole length is known.
         e, anchor = hit.extent, hit.anchor
@@ -847,6 +854,7 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray]:
             anchor = seen[0] if len(seen) == 1 else near
         centres[i] = ({**ends, BOTH: (e.lo + e.hi) / 2}[anchor],
                       e.y_centre(sensor_y, track.width_m))
+        real_end[i] = anchor == BOTH or not hit.hidden[0 if anchor == LOW else 1]
     # Pieces that measured no end (or no near side) take the centre between their
     # neighbours' and stay out of the fits.
     for axis, measured in enumerate((np.array([h.measured_x for h in hits]),
@@ -857,15 +865,17 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray]:
             centres[~measured, axis] = (
                 [known.at(float(t)) for t in times[~measured]] if known.known
                 else centres[measured, axis][0])
-    return times, centres
+    motion = np.array([h.measured_x for h in hits])
+    if (motion & real_end).sum() >= 3:
+        motion &= real_end
+    return times, centres, motion
 
 
 def _finish(track: _Track, reason: FinishReason) -> VehicleTrack:
     """Summarise a confirmed track as one vehicle (see :class:`VehicleTrack`)."""
     config, hits, length = track.config, track.hits, track.length_m
     t0 = hits[0].measured_ns
-    times, centres = _centres(track)
-    fit = np.array([h.measured_x for h in hits])
+    times, centres, fit = _centres(track)
     fit = fit if fit.sum() >= 2 else np.ones(len(hits), dtype=bool)
     if fit.sum() >= 2:
         fit_times, fit_centres = times[fit], centres[fit]
@@ -881,7 +891,8 @@ def _finish(track: _Track, reason: FinishReason) -> VehicleTrack:
     return VehicleTrack(
         track_id=track.track_id, detections=tuple(h.detection for h in hits),
         measured_ns=np.array([h.measured_ns for h in hits], dtype=np.int64),
-        centres_m=centres, velocity_mps=(vx, vy), pass_time_ns=t0 + round(pass_s * 1e9),
+        centres_m=centres, measures_motion=fit, velocity_mps=(vx, vy),
+        pass_time_ns=t0 + round(pass_s * 1e9),
         pass_time_extrapolated=extrapolated, direction=direction,
         lateral_offset_m=float(np.mean(centres[:, 1])), length_m=length,
         width_m=track.width_m, height_m=track.z_max_m, age_frames=track.age,

@@ -437,6 +437,21 @@ def test_the_far_end_of_a_long_vehicle_coming_into_view_does_not_slow_its_track(
     assert np.min(velocities) > 10.0
 
 
+def test_a_truck_seen_past_a_slower_nearer_car_keeps_its_speed() -> None:
+    # The car's shadow slides along the truck's side at the car's pace: a centre placed
+    # from the shadow's edge would move at neither vehicle's speed.
+    rng = np.random.default_rng(8)
+    vehicles = [Vehicle.constant_speed(0, draw_vehicle('sedan', rng), lane_y_m=5.5,
+                                       x0_m=-12.0, speed_mps=8.0),
+                Vehicle.constant_speed(1, draw_class(9, rng), lane_y_m=9.0, x0_m=-45.0,
+                                       speed_mps=15.0)]
+    scene = ray_cast_pass(vehicles, 70)
+    finished, _ = run(scene.frames)
+    truck = one_track_each(finished, [0, 1])[1]
+    assert truck.speed_at_pass_mps() == pytest.approx(15.0, abs=0.3)
+    assert truck.speed_mps == pytest.approx(15.0, abs=0.3)
+
+
 def test_an_empty_road_produces_nothing() -> None:
     tracker = Tracker()
     outputs = [tracker.update(SIM_START_NS + i * 100_000_000, []) for i in range(100)]
