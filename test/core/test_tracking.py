@@ -223,6 +223,13 @@ def test_a_truck_split_into_cab_and_trailer_clusters_is_one_track(truck_scale: P
         assert tracks[v].hits == sum(v in f.detections for f in truck_scale.frames)
 
 
+def hidden(frames: Sequence[Frame], vehicle_id: int, gap: range) -> list[Frame]:
+    """``frames`` without the vehicle's detection in the frames of ``gap``."""
+    return [Frame(f.stamp_ns, {v: d for v, d in f.detections.items()
+                               if not (v == vehicle_id and i in gap)})
+            for i, f in enumerate(frames)]
+
+
 @pytest.mark.parametrize('hidden_frames', [5, 10])
 def test_a_vehicle_hidden_for_several_frames_keeps_its_id(truck_scale: Pass,
                                                           hidden_frames: int) -> None:
@@ -231,9 +238,7 @@ def test_a_vehicle_hidden_for_several_frames_keeps_its_id(truck_scale: Pass,
     first = next(i for i in seen
                  if -20.0 < truck_scale.frames[i].detections[vehicle_id].box.center_x_m)
     gap = range(first, first + hidden_frames)
-    frames = [Frame(f.stamp_ns, {v: d for v, d in f.detections.items()
-                                 if not (v == vehicle_id and i in gap)})
-              for i, f in enumerate(truck_scale.frames)]
+    frames = hidden(truck_scale.frames, vehicle_id, gap)
     finished, outputs = run(frames)
     track = one_track_each(finished, seen_vehicles(frames))[vehicle_id]
     assert track.hits == len(seen) - hidden_frames
@@ -247,9 +252,7 @@ def test_a_vehicle_back_after_a_longer_occlusion_in_plain_view_keeps_its_id(
     vehicle_id = 1
     seen = [i for i, f in enumerate(truck_scale.frames) if vehicle_id in f.detections]
     gap = range(seen[50], seen[50] + 20)
-    frames = [Frame(f.stamp_ns, {v: d for v, d in f.detections.items()
-                                 if not (v == vehicle_id and i in gap)})
-              for i, f in enumerate(truck_scale.frames)]
+    frames = hidden(truck_scale.frames, vehicle_id, gap)
     finished, outputs = run(frames, config)
     track = one_track_each(finished, seen_vehicles(frames))[vehicle_id]
     assert track.hits == len(seen) - len(gap)
@@ -263,9 +266,7 @@ def test_without_re_identification_a_longer_occlusion_finishes_the_track_and_sta
     vehicle_id = 1
     seen = [i for i, f in enumerate(truck_scale.frames) if vehicle_id in f.detections]
     gap = range(seen[50], seen[50] + 8)
-    frames = [Frame(f.stamp_ns, {v: d for v, d in f.detections.items()
-                                 if not (v == vehicle_id and i in gap)})
-              for i, f in enumerate(truck_scale.frames)]
+    frames = hidden(truck_scale.frames, vehicle_id, gap)
     finished, _ = run(frames, config)
     mine = [t for t in finished if vehicles_in(t).keys() == {vehicle_id}]
     assert len(mine) == 2
