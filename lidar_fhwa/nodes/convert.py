@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 from builtin_interfaces.msg import Duration as DurationMsg
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from lidar_fhwa_msgs.msg import DetectedObject, Track, VehicleObservation
 from scipy.spatial.transform import Rotation
@@ -23,6 +24,18 @@ from lidar_fhwa.io.pointcloud2 import MessageTypes, array_to_pointcloud2, pointc
 
 def stamp_msg(stamp_ns: int) -> Time:
     return Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+
+
+def diagnostics_msg(stamp: Time, name: str, values: dict[str, object], *, warn: bool,
+                    message: str, hardware_id: str = '') -> DiagnosticArray:
+    """One node's ``/diagnostics`` entry: OK or WARN, a message, its values as text."""
+    diag = DiagnosticArray()
+    diag.header.stamp = stamp
+    diag.status = [DiagnosticStatus(
+        level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK, name=name,
+        hardware_id=hardware_id, message=message or 'ok',
+        values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])]
+    return diag
 
 
 def stamp_ns_of(stamp: Time) -> int:

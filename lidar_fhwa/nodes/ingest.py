@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from lidar_fhwa_msgs.msg import StreamStatus
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
@@ -49,7 +49,7 @@ from lidar_fhwa.nodes.base import (
     StageNode,
     run_node,
 )
-from lidar_fhwa.nodes.convert import pose_from_matrix
+from lidar_fhwa.nodes.convert import diagnostics_msg, pose_from_matrix
 
 
 DISCOVERY_SETTLE_S = 1.0
@@ -333,7 +333,6 @@ class IngestNode(StageNode):
         with self._lock:
             latency = self._latency_s
             self._latency_s = []
-        level = DiagnosticStatus.WARN if status.frames_dropped else DiagnosticStatus.OK
         values = {
             'frames_published': status.frames_published,
             'frames_dropped': status.frames_dropped,
@@ -341,13 +340,10 @@ class IngestNode(StageNode):
             'frame_rate_hz': len(latency) / self._status_period_s,
             'latency_ms_mean': 1e3 * float(np.mean(latency)) if latency else 0.0,
         }
-        diag = DiagnosticArray()
-        diag.header.stamp = status.header.stamp
-        diag.status = [DiagnosticStatus(
-            level=level, name='lidar_fhwa/ingest', hardware_id=status.source,
-            message='; '.join(status.errors) or 'ok',
-            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])]
-        self._diag_pub.publish(diag)
+        self._diag_pub.publish(diagnostics_msg(
+            status.header.stamp, 'lidar_fhwa/ingest', values,
+            warn=bool(status.frames_dropped), message='; '.join(status.errors),
+            hardware_id=status.source))
 
     def _finish(self) -> None:
         """A finite source is done: say so, reliably, then let the process end."""

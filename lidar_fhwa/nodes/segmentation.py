@@ -7,7 +7,7 @@ import traceback
 from pathlib import Path
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from lidar_fhwa_msgs.msg import DetectedObjectArray, StreamStatus, TrackArray
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import PointCloud2
@@ -36,7 +36,13 @@ from lidar_fhwa.nodes.base import (
     StageNode,
     run_node,
 )
-from lidar_fhwa.nodes.convert import box_of_track, detection_msg, matrix_from_pose, stamp_ns_of
+from lidar_fhwa.nodes.convert import (
+    box_of_track,
+    detection_msg,
+    diagnostics_msg,
+    matrix_from_pose,
+    stamp_ns_of,
+)
 
 PENDING_FRAMES = 50
 """Frames held while the sensor's pose is not yet known (ingest sends it with its status)."""
@@ -158,13 +164,9 @@ class SegmentationNode(StageNode):
                   'background_frames_learned': self._segmenter.background.frames_learned,
                   'warming_up': (self._segmenter.background.frames_learned
                                  < self._segmenter.config.warmup_frames)}
-        diag = DiagnosticArray()
-        diag.header.stamp = self.get_clock().now().to_msg()
-        diag.status = [DiagnosticStatus(
-            level=DiagnosticStatus.WARN if self.drops.total else DiagnosticStatus.OK,
-            name='lidar_fhwa/segmentation', message='; '.join(self.drops.lines()) or 'ok',
-            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])]
-        self._diag_pub.publish(diag)
+        self._diag_pub.publish(diagnostics_msg(
+            self.get_clock().now().to_msg(), 'lidar_fhwa/segmentation', values,
+            warn=bool(self.drops.total), message='; '.join(self.drops.lines())))
 
     def drain(self, executor: SingleThreadedExecutor) -> None:
         self.spin_for(executor, 0.5)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 import traceback
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from lidar_fhwa_msgs.msg import DetectedObjectArray, TrackArray, VehicleObservation
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
@@ -30,6 +30,7 @@ from lidar_fhwa.nodes.base import (
 )
 from lidar_fhwa.nodes.convert import (
     detection_of,
+    diagnostics_msg,
     observation_msg,
     stamp_ns_of,
     track_markers,
@@ -109,13 +110,9 @@ class TrackingNode(StageNode):
                   'live_tracks': self._live, 'vehicles': self.vehicles,
                   'fragments_dropped': self._tracker.fragments_dropped,
                   'latency_ms_max': 1e3 * max(latency) if latency else 0.0}
-        diag = DiagnosticArray()
-        diag.header.stamp = self.get_clock().now().to_msg()
-        diag.status = [DiagnosticStatus(
-            level=DiagnosticStatus.WARN if self.drops.total else DiagnosticStatus.OK,
-            name='lidar_fhwa/tracking', message='; '.join(self.drops.lines()) or 'ok',
-            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])]
-        self._diag_pub.publish(diag)
+        self._diag_pub.publish(diagnostics_msg(
+            self.get_clock().now().to_msg(), 'lidar_fhwa/tracking', values,
+            warn=bool(self.drops.total), message='; '.join(self.drops.lines())))
 
     def drain(self, executor: SingleThreadedExecutor) -> None:
         # Objects still in flight first, then every live vehicle: a stream that ends must
