@@ -458,9 +458,12 @@ def split_at_gaps(values: npt.NDArray[np.float64], indices: IntArray, max_extent
     pieces, todo = [], [indices]
     while todo:
         piece = todo.pop()
+        if np.ptp(values[piece]) <= max_extent_m:  # nearly every cluster: no sort
+            pieces.append(piece)
+            continue
         order = np.argsort(values[piece], kind='stable')
         gaps = np.diff(values[piece][order])
-        if np.ptp(values[piece]) <= max_extent_m or gaps.max(initial=0.0) < min_gap_m:
+        if gaps.max(initial=0.0) < min_gap_m:
             pieces.append(piece)
             continue
         cut = int(np.argmax(gaps)) + 1
