@@ -758,8 +758,7 @@ class _Track:
         self.missed, self.missed_in_view = other.missed, other.missed_in_view
         self.complete_hits += other.complete_hits
         self.speed_sigma_at_hit = other.speed_sigma_at_hit
-        self.travel_rad = other.travel_rad if other.travel_rad or other.confirmed else (
-            self.travel_rad)
+        self.travel_rad = other.travel_rad
         self.confirmed = True
 
     def snapshot(self, stamp_ns: int, state: TrackState | None = None) -> TrackSnapshot:
