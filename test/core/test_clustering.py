@@ -219,6 +219,8 @@ def test_non_finite_points_raise_with_the_count() -> None:
     ({'min_samples': 0}, 'min_samples must be >= 1, got 0'),
     ({'optics_xi': 1.5}, 'optics_xi must be in'),
     ({'optics_extraction': 'middle'}, "optics_extraction must be one of .*'middle'"),
+    ({'lane_split_width_m': -1.0}, 'lane_split_width_m must be finite and >= 0'),
+    ({'queue_split_length_m': float('inf')}, 'queue_split_length_m must be finite'),
 ])
 def test_a_bad_clustering_config_raises_naming_the_field(changes, match) -> None:
     with pytest.raises(ConfigError, match=match):

@@ -549,6 +549,12 @@ def test_tracker_config_rejects_bad_values_naming_the_field() -> None:
         TrackerConfig(gate_along_m=-1.0)
     with pytest.raises(ConfigError, match='roi_x_m'):
         TrackerConfig(roi_x_m=(10.0, -10.0))
+    with pytest.raises(ConfigError, match='max_width_m'):
+        TrackerConfig(max_width_m=0.0)
+    with pytest.raises(ConfigError, match='min_hits_without_pass'):
+        TrackerConfig(min_hits_without_pass=-1)
+    with pytest.raises(ConfigError, match='reid_window_s'):
+        TrackerConfig(reid_window_s=float('nan'))
 
 
 def test_join_detections_spans_every_piece_and_keeps_all_points() -> None:

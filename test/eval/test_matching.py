@@ -53,6 +53,10 @@ def test_separate_groups_of_a_long_run_are_matched_alike() -> None:
 def test_gates_that_allow_nothing_are_refused() -> None:
     with pytest.raises(EvalConfigError, match=r'max_dt_pass_s must be > 0, got 0'):
         MatchGates(max_dt_pass_s=0)
+    with pytest.raises(EvalConfigError, match=r'max_pass_offset_m must be > 0'):
+        MatchGates(max_pass_offset_m=-1.0)
+    with pytest.raises(EvalConfigError, match=r'min_time_overlap must be > 0'):
+        MatchGates(min_time_overlap=0.0)
 
 
 def test_vehicles_with_no_pass_match_on_the_times_they_were_seen() -> None:
