@@ -7,3 +7,10 @@
     roi_y_m: [-50.0, 50.0]
     frame_id: road
     status_period_s: 1.0
+    # Object type of each finished track by PointNet (lidar_fhwa/core/object_type.py): a
+    # cyclist, pedestrian or other clutter is left out of the vehicle stream and counted.
+    object_type_model: shipped       # shipped = models/object_type.safetensors; "" = keep all
+    object_type:
+      frames: 5                      # the track's densest frames scored; their mean decides
+      min_non_vehicle_score: 0.8     # left out only when the non-vehicle types score this
+      max_non_vehicle_speed_mps: 12.0    # faster tracks are vehicles whatever it says

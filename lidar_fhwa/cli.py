@@ -84,25 +84,52 @@ def recorded_source(source: str, topic: str | None) -> str:
     return f'bag:{path.resolve()}' + (f'#{topic}' if topic else '')
 
 
+def station_sources(source: str) -> list[str]:
+    """An inspection bag's ingest settings: each point topic a sensor, and its /tf_static
+    (when it has one) in place of the configured extrinsics."""
+    from lidar_fhwa.io.bags import POINT_MSGTYPES, open_point_source
+    from lidar_fhwa.io.errors import BagError
+
+    path = Path(source).resolve()
+    try:
+        with open_point_source(path) as bag:
+            topics = bag.topics
+    except BagError as error:
+        raise UserError(str(error)) from error
+    points = sorted(t for t, kind in topics.items() if kind in POINT_MSGTYPES)
+    if len(points) < 2:
+        raise UserError(f'an inspection bag has one point topic per sensor; {source} has '
+                        f'{points or "none"}')
+    sources = ', '.join(f'"bag:{path}#{t}"' for t in points)
+    tf = ['ingest.extrinsics=[0.0]'] if '/tf_static' in topics else []
+    return [f'ingest.sources=[{sources}]', *tf]
+
+
 def replay(source: str, *, report: Path, topic: str | None, rate: float, in_process: bool,
-           extra: Sequence[str] = ()) -> int:
-    uri = recorded_source(source, topic)
+           extra: Sequence[str] = (), station: bool = False) -> int:
     records = report.with_suffix('.records.jsonl')
     records.unlink(missing_ok=True)
     # The recorder's model files of an earlier run would pass for this run's.
     shutil.rmtree(report.with_suffix('.models'), ignore_errors=True)
+    if station:
+        sources = station_sources(source)
+    else:
+        sources = [f'ingest.sources=["{recorded_source(source, topic)}"]']
     overrides = _overrides([
-        f'ingest.sources=["{uri}"]', f'ingest.rate={rate}',
+        *sources, f'ingest.rate={rate}',
         f'recorder.report_path={report.resolve()}', f'recorder.records_path={records.resolve()}',
         *extra,
     ])
-    code = _supervise(_load('replay', None), overrides, in_process)
+    code = _supervise(_load('station_replay' if station else 'replay', None), overrides,
+                      in_process)
     if not report.exists():
         raise UserError(f'the replay wrote no report (exit code {code}); see the log above')
-    from lidar_fhwa.eval.report import format_vehicle_table
+    from lidar_fhwa.eval.report import format_carriage_table, format_vehicle_table
 
     report_data = json.loads(report.read_text())
     say(format_vehicle_table(report_data))
+    if carriages := format_carriage_table(report_data):
+        say(carriages)
     say(f'report: {report}')
     return code if report_data['frames'] else 1
 
@@ -110,8 +137,10 @@ def replay(source: str, *, report: Path, topic: str | None, rate: float, in_proc
 def cmd_replay(args: argparse.Namespace) -> int:
     if not args.rate >= 0:
         raise UserError(f'--rate must be >= 0 (0 = as fast as the graph keeps up), got {args.rate}')
+    if args.station and args.topic:
+        raise UserError('--station reads every point topic of the bag: leave out --topic')
     return replay(args.bag, report=Path(args.report), topic=args.topic, rate=args.rate,
-                  in_process=args.in_process, extra=args.param)
+                  in_process=args.in_process, extra=args.param, station=args.station)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -221,6 +250,44 @@ def cmd_train(args: argparse.Namespace) -> int:
         f'classes {list(classifier.classes)}; {feature_set}')
     say(f'trained in {time.monotonic() - started:.0f} s -> {args.out} '
         f'({Path(args.out).stat().st_size / 1e6:.1f} MB)')
+    return 0
+
+
+def cmd_train_object_type(args: argparse.Namespace) -> int:
+    import time
+
+    from lidar_fhwa.core.errors import CoreError
+    from lidar_fhwa.core.object_type import PointNetConfig
+    from lidar_fhwa.eval.object_type import (
+        TEST_SEED_OFFSET,
+        evaluation_markdown,
+        object_type_evaluation,
+        sample_set,
+        train_on_simulated,
+        write_object_type_evaluation,
+    )
+
+    started = time.monotonic()
+    command = (f'./lidar-fhwa train-object-type --samples-per-type {args.samples_per_type} '
+               f'--seed {args.seed} --epochs {args.epochs}')
+    try:
+        classifier = train_on_simulated(args.samples_per_type, seed=args.seed,
+                                        config=PointNetConfig(epochs=args.epochs),
+                                        command=command, progress=True)
+        classifier.save(args.out)
+        trained_s = time.monotonic() - started
+        clouds, labels = sample_set(args.test_per_type, args.seed + TEST_SEED_OFFSET,
+                                    progress=True)
+        result = object_type_evaluation(classifier, clouds, labels)
+        written = write_object_type_evaluation(
+            result, args.evaluation or Path(args.out).with_suffix('.evaluation'))
+    except (CoreError, ValueError, OSError) as error:
+        raise UserError(str(error)) from error
+    say(f'trained on {args.samples_per_type} samples per type in {trained_s:.0f} s -> '
+        f'{args.out} ({Path(args.out).stat().st_size / 1e6:.2f} MB)')
+    say(f'held out: {args.test_per_type} per type, seed {args.seed + TEST_SEED_OFFSET}')
+    say(evaluation_markdown(result).rstrip())
+    say(f'wrote {", ".join(str(p) for p in written)}')
     return 0
 
 
@@ -457,6 +524,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--topic', help='point topic (default: auto-detected)')
     p.add_argument('--rate', type=float, default=0.0,
                    help='1.0 = recorded rate; 0 = as fast as the graph keeps up (default)')
+    p.add_argument('--station', action='store_true',
+                   help='an inspection-station bag: the two-Livox graph with carriage '
+                        'inspection (launch_scripts/station_replay.yaml)')
     graph_options(p)
     p.set_defaults(func=cmd_replay)
 
@@ -531,6 +601,18 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--merge-2-3', action='store_true', help='score Classes 2 and 3 as one')
     p.add_argument('--workers', type=int, default=1, help='processes building the models')
     p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser('train-object-type',
+                       help='train the object-type PointNet (car / cyclist / pedestrian / '
+                            'other) on simulated samples and score it on held-out ones')
+    p.add_argument('-o', '--out', required=True, metavar='FILE', help='model (.safetensors)')
+    p.add_argument('--samples-per-type', type=int, default=1500, metavar='N')
+    p.add_argument('--test-per-type', type=int, default=250, metavar='N')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--epochs', type=int, default=30)
+    p.add_argument('--evaluation', metavar='DIR',
+                   help='where the held-out scores go (default: FILE with .evaluation)')
+    p.set_defaults(func=cmd_train_object_type)
 
     p = sub.add_parser('export', help="a report's vehicles as FHWA TMG records: per-vehicle W "
                                       'and per-interval class counts C')

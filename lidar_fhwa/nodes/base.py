@@ -82,6 +82,7 @@ MARKERS_TOPIC = '/lidar_fhwa/markers'
 MODELS_TOPIC = '/lidar_fhwa/vehicles/model'
 MODEL_CLOUD_TOPIC = '/lidar_fhwa/vehicles/model_cloud'
 CLASSES_TOPIC = '/lidar_fhwa/vehicles/class'
+CARRIAGE_TOPIC = '/lidar_fhwa/vehicles/carriage'
 
 
 class ParameterValueError(ValueError):
@@ -164,6 +165,18 @@ def run_node(node_class: type[StageNode], args: list[str] | None = None) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+CHECKOUT = Path(__file__).resolve().parents[2]
+
+
+def shipped(relative: Path) -> Path:
+    """A file shipped with lidar_fhwa: the checkout's, else the installed package's."""
+    if (CHECKOUT / relative).exists():
+        return CHECKOUT / relative
+    from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+
+    return Path(get_package_share_directory('lidar_fhwa')) / relative
 
 
 def declare_config(node: Node, default: Any, prefix: str = '') -> Any:  # noqa: ANN401

@@ -36,6 +36,7 @@ from lidar_fhwa.nodes.base import (
     StageNode,
     declare_config,
     run_node,
+    shipped,
 )
 from lidar_fhwa.nodes.convert import (
     class_label_marker,
@@ -44,18 +45,8 @@ from lidar_fhwa.nodes.convert import (
     model_of,
 )
 
-CHECKOUT = Path(__file__).resolve().parents[2]
 SHIPPED_RULES = Path('config') / 'class_rules.yaml'
 SHIPPED_MODEL = Path('models') / 'fhwa_bagging.safetensors'
-
-
-def shipped(relative: Path) -> Path:
-    """A file shipped with lidar_fhwa: the checkout's, else the installed package's."""
-    if (CHECKOUT / relative).exists():
-        return CHECKOUT / relative
-    from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
-
-    return Path(get_package_share_directory('lidar_fhwa')) / relative
 
 
 class ClassificationNode(StageNode):

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import collections
 import time
 import traceback
+from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
 from lidar_fhwa_msgs.msg import DetectedObjectArray, TrackArray, VehicleObservation
@@ -12,8 +14,10 @@ from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
+from lidar_fhwa.core.boxes import as_xyz
 from lidar_fhwa.core.errors import CoreError
 from lidar_fhwa.core.ingest import DropCounter
+from lidar_fhwa.core.object_type import ObjectTypeClassifier, ObjectTypeConfig, track_object_type
 from lidar_fhwa.core.tracking import Tracker, TrackerConfig, TrackState, VehicleTrack
 from lidar_fhwa.io import IngestError
 from lidar_fhwa.io.pointcloud2 import rclpy_message_types
@@ -26,7 +30,9 @@ from lidar_fhwa.nodes.base import (
     VEHICLE_QOS,
     ParameterValueError,
     StageNode,
+    declare_config,
     run_node,
+    shipped,
 )
 from lidar_fhwa.nodes.convert import (
     detection_of,
@@ -36,6 +42,8 @@ from lidar_fhwa.nodes.convert import (
     track_markers,
     track_msg,
 )
+
+SHIPPED_OBJECT_TYPE_MODEL = Path('models') / 'object_type.safetensors'
 
 
 class TrackingNode(StageNode):
@@ -47,6 +55,7 @@ class TrackingNode(StageNode):
         self.declare_parameter('roi_y_m', [-50.0, 50.0])
         self.declare_parameter('frame_id', 'road')
         self.declare_parameter('status_period_s', 1.0)
+        self.declare_parameter('object_type_model', 'shipped')
         param = self.get_parameter
         try:
             config = TrackerConfig(
@@ -54,8 +63,14 @@ class TrackingNode(StageNode):
                 max_missed_frames=int(param('max_missed_frames').value),
                 roi_x_m=tuple(float(v) for v in param('roi_x_m').value),
                 roi_y_m=tuple(float(v) for v in param('roi_y_m').value))
+            self._type_config = declare_config(self, ObjectTypeConfig(), 'object_type.')
+            model = str(param('object_type_model').value)
+            if model == 'shipped':
+                model = str(shipped(SHIPPED_OBJECT_TYPE_MODEL))
+            self._typer = ObjectTypeClassifier.load(model) if model else None
         except (CoreError, ValueError, TypeError) as error:
             raise ParameterValueError(str(error)) from error
+        self.non_vehicles: collections.Counter[str] = collections.Counter()
         self._frame_id = str(param('frame_id').value)
         self._tracker = Tracker(config)
         self._types = rclpy_message_types()
@@ -101,14 +116,34 @@ class TrackingNode(StageNode):
 
     def _publish_vehicles(self, vehicles: tuple[VehicleTrack, ...]) -> None:
         for vehicle in vehicles:
+            if self._typer is not None and not self._is_vehicle(vehicle):
+                continue
             self._observations_pub.publish(observation_msg(vehicle, self._frame_id, self._types))
             self.vehicles += 1
+
+    def _is_vehicle(self, vehicle: VehicleTrack) -> bool:
+        """The object-type network's verdict; a track it cannot judge stays a vehicle."""
+        try:
+            kind = track_object_type(self._typer, [as_xyz(d.points) for d in vehicle.detections],
+                                     vehicle.speed_mps, self._type_config)
+        except Exception:  # noqa: BLE001 - never lose a vehicle to a typing bug
+            self.get_logger().error(f'track {vehicle.track_id}: object type failed, kept as a '
+                                    f'vehicle:\n{traceback.format_exc()}')
+            return True
+        if kind.is_vehicle:
+            return True
+        self.non_vehicles[kind.object_type] += 1
+        scores = ', '.join(f'{t} {s:.2f}' for t, s in kind.scores.items())
+        self.get_logger().info(f'track {vehicle.track_id}: a {kind.object_type}, not a vehicle '
+                               f'({scores}; {vehicle.speed_mps:.1f} m/s): left out')
+        return False
 
     def _publish_diagnostics(self) -> None:
         latency, self._latency_s = self._latency_s, []
         values = {'frames': self.frames, 'frames_not_tracked': self.drops.total,
                   'live_tracks': self._live, 'vehicles': self.vehicles,
                   'fragments_dropped': self._tracker.fragments_dropped,
+                  **{f'non_vehicles_{t}': n for t, n in sorted(self.non_vehicles.items())},
                   'latency_ms_max': 1e3 * max(latency) if latency else 0.0}
         self._diag_pub.publish(diagnostics_msg(
             self.get_clock().now().to_msg(), 'lidar_fhwa/tracking', values,
