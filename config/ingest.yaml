@@ -5,7 +5,8 @@
     # livox_udp:HOST:PORT, topic:NAME (a driver's sensor_msgs/PointCloud2).
     sources: ["topic:/points"]
     # T_road_sensor per sensor, [x y z roll pitch yaw] in m and rad, 6 values each;
-    # [0.0] = auto-calibrate one sensor from the ground plane (RANSAC).
+    # [0.0] = auto-calibrate one sensor from the ground plane (RANSAC); several sensors
+    # read from bags: each from the /tf_static in its bag (the tree root is the road frame).
     extrinsics: [0.0]
     time_offsets_s: [0.0]      # s added to each sensor's stamps; [0.0] = none
     velodyne_model: ""         # VLP-32C, VLP-16, HDL-32E; "" = from the packets' factory byte

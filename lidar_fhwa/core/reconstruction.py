@@ -276,7 +276,11 @@ def reconstruct(vehicle_pass: VehiclePass,
     merged, sources, outline = _clean(merged, sources, config)
     wheel_points, wheel_sources = _supported(*_merge(wheels, poses, centres[reference]),
                                              merged, config)
-    T_vehicle_ref = _vehicle_frame(outline, velocity)
+    # The registered motion, not the tracker's velocity, is the direction of travel: box
+    # centres of a vehicle entering a close sensor's view drift sideways, and at the
+    # inspection station a heading from them turned a trailer 7 degrees in its model.
+    travel = registered.mean(axis=0)
+    T_vehicle_ref = _vehicle_frame(outline, travel if travel @ velocity > 0 else velocity)
     outline = outline @ T_vehicle_ref[:3, :3].T + T_vehicle_ref[:3, 3]
     wheel_points = wheel_points @ T_vehicle_ref[:3, :3].T + T_vehicle_ref[:3, 3]
     # Wheels lie within the body's length: a low ghost a misregistered far frame leaves

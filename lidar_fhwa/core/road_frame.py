@@ -147,3 +147,33 @@ def road_from_ground(
     # The sensor origin lies sensor_height above the ground, straight over the road origin.
     T[:3, 3] = (0.0, 0.0, plane.sensor_height_m)
     return T
+
+
+def transform_to_root(static: dict[str, tuple[str, npt.NDArray[np.float64]]],
+                      frame: str) -> tuple[str, npt.NDArray[np.float64]]:
+    """``frame``'s pose in the root of a static transform tree, as ``/tf_static`` gives it.
+
+    Args:
+        static: Per child frame, its parent frame and ``T_parent_child`` (4, 4).
+        frame: The frame to place (a sensor's ``header.frame_id``).
+
+    Returns:
+        The root frame's name and ``T_root_frame``.
+
+    Raises:
+        CalibrationError: If ``frame`` is not in the tree or the tree has a cycle.
+
+    """
+    if frame not in static:
+        msg = f'/tf_static has no transform to the frame {frame!r}; it has {sorted(static)}'
+        raise CalibrationError(msg)
+    T, seen = np.eye(4), {frame}
+    while frame in static:
+        parent, T_parent = static[frame]
+        T = np.asarray(T_parent, np.float64) @ T
+        if parent in seen:
+            msg = f'/tf_static has a cycle through {parent!r}'
+            raise CalibrationError(msg)
+        seen.add(parent)
+        frame = parent
+    return frame, T

@@ -24,6 +24,17 @@ class ReportError(Exception):
     """A record or report file cannot be read."""
 
 
+def _without_nan(value: Any) -> Any:  # noqa: ANN401
+    """A value unmeasured (NaN, as a message's float may carry) is null in JSON."""
+    if isinstance(value, float):
+        return None if not math.isfinite(value) else value
+    if isinstance(value, dict):
+        return {k: _without_nan(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_without_nan(v) for v in value]
+    return value
+
+
 class RecordLog:
     """Append-only JSON-lines file of records, each fsync'd before `append` returns, so a
     record that reached the recorder survives any crash after it."""
@@ -37,7 +48,7 @@ class RecordLog:
         if record.get('kind') not in RECORD_KINDS:
             msg = f'record kind must be one of {RECORD_KINDS!r}, got {record.get("kind")!r}'
             raise ReportError(msg)
-        self._file.write(json.dumps(record, allow_nan=False) + '\n')
+        self._file.write(json.dumps(_without_nan(record), allow_nan=False) + '\n')
         self._file.flush()
         os.fsync(self._file.fileno())
 
@@ -156,3 +167,26 @@ def format_vehicle_table(report: dict[str, Any]) -> str:
         lines += ['  '.join(x.rjust(w) for x, w in zip(r, widths, strict=True)) for r in rows]
     lines += [f'error: {e}' for e in report['errors']]
     return '\n'.join(lines)
+
+
+def _aligned(columns: tuple[str, ...], rows: list[list[str]]) -> list[str]:
+    widths = [max([len(c)] + [len(r[i]) for r in rows]) for i, c in enumerate(columns)]
+    return ['  '.join(c.rjust(w) for c, w in zip(columns, widths, strict=True))] + [
+        '  '.join(x.rjust(w) for x, w in zip(r, widths, strict=True)) for r in rows]
+
+
+def format_carriage_table(report: dict[str, Any]) -> str:
+    """The carriages of a report (an inspection station's replay), one row each; '' if
+    none was measured."""
+    columns = ('id', 'length_m', 'width_m', 'height_m', 'floor_height_m', 'tie_bars_x_m',
+               'rear_corner_m', 'hausdorff_m', 'review', 'oversize')
+    rows = []
+    for vehicle in report['vehicles']:
+        carriage = vehicle.get('carriage')
+        if carriage is None:
+            continue
+        cells = {**carriage, 'id': vehicle['id'],
+                 'review': 'yes' if carriage['needs_review'] else 'no',
+                 'oversize': ' '.join(carriage['oversize'] or []) or '-'}
+        rows.append([_cell(cells[c]) for c in columns])
+    return '\n'.join(['carriages:', *_aligned(columns, rows)]) if rows else ''

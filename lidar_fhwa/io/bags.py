@@ -8,12 +8,13 @@ bare ``.db3`` / ``.mcap`` files, and ROS 1 ``.bag`` files. Point topics are
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Self
 
+import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -383,3 +384,54 @@ def write_point_bag(
         for extra_topic, msg, recv_ns in extra or ():
             writer.write(extra_topic, msg, recv_ns)
     return count
+
+
+def _transform_matrix(transform: Any) -> np.ndarray:  # noqa: ANN401 (geometry_msgs/Transform)
+    from scipy.spatial.transform import Rotation  # noqa: PLC0415
+
+    q, t = transform.rotation, transform.translation
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+    T[:3, 3] = (t.x, t.y, t.z)
+    return T
+
+
+def static_transforms_of_messages(messages: Iterable[Any]) -> dict[str, tuple[str, np.ndarray]]:
+    """Per child frame, its parent and ``T_parent_child``, from ``tf2_msgs/TFMessage``s
+    (rosbags' or rclpy's: the fields are the same); a later transform of a child wins."""
+    static: dict[str, tuple[str, np.ndarray]] = {}
+    for message in messages:
+        for stamped in message.transforms:
+            static[str(stamped.child_frame_id)] = (str(stamped.header.frame_id),
+                                                   _transform_matrix(stamped.transform))
+    return static
+
+
+def read_bag_frames_and_transforms(path: str | Path, topics: Sequence[str | None]
+                                   ) -> tuple[list[str], dict[str, tuple[str, np.ndarray]]]:
+    """The ``header.frame_id`` of each point topic's first message, and the bag's
+    ``/tf_static`` (empty where it has none).
+
+    Raises:
+        BagError: If the bag cannot be read, or a topic has no message.
+
+    """
+    frames = []
+    for topic in topics:
+        with open_point_source(Path(path), topic=topic) as source:
+            first = next((f for f in source.frames() if f.frame is not None), None)
+            if first is None:
+                msg = f'Bag {str(path)!r}: topic {source.topic!r} has no readable message'
+                raise BagError(msg)
+            frames.append(first.frame.frame_id)
+    try:
+        with AnyReader([Path(path)], default_typestore=ingest_typestore()) as reader:
+            connections = [c for c in reader.connections if c.topic == '/tf_static']
+            # rosbags reads every topic for an empty list of connections.
+            messages = [reader.deserialize(raw, c.msgtype)
+                        for c, _, raw in reader.messages(connections=connections)
+                        ] if connections else []
+    except Exception as err:
+        msg = f'Cannot read /tf_static of bag {str(path)!r}: {type(err).__name__}: {err}'
+        raise BagError(msg) from err
+    return frames, static_transforms_of_messages(messages)

@@ -84,10 +84,12 @@ def iter_recorded_sources(
     specs: Sequence[SourceSpec], velodyne: VelodyneConfig
 ) -> Iterator[tuple[int, SourceItem]]:
     """Items of several recorded sensors in receive-time order, each with its sensor index."""
-    streams = [
-        ((item.recv_ns, index, item) for item in iter_finite_source(spec, velodyne))
-        for index, spec in enumerate(specs)
-    ]
+    def stream(index: int, spec: SourceSpec) -> Iterator[tuple[int, int, SourceItem]]:
+        # A function, not a nested generator expression: that would read `index` late,
+        # when every stream's index is the last one.
+        return ((item.recv_ns, index, item) for item in iter_finite_source(spec, velodyne))
+
+    streams = [stream(index, spec) for index, spec in enumerate(specs)]
     for _, index, item in heapq.merge(*streams, key=lambda entry: entry[:2]):
         yield index, item
 

@@ -23,7 +23,12 @@ from lidar_fhwa.core.ingest import (
     ReplayClock,
     points_to_road_in_place,
 )
-from lidar_fhwa.core.road_frame import Extrinsics, fit_ground_plane, road_from_ground
+from lidar_fhwa.core.road_frame import (
+    Extrinsics,
+    fit_ground_plane,
+    road_from_ground,
+    transform_to_root,
+)
 from lidar_fhwa.io import (
     IngestError,
     VelodyneConfig,
@@ -32,6 +37,7 @@ from lidar_fhwa.io import (
     rclpy_message_types,
     to_point_frame,
 )
+from lidar_fhwa.io.bags import read_bag_frames_and_transforms
 from lidar_fhwa.io.sources import (
     SourceSpec,
     iter_recorded_sources,
@@ -111,7 +117,8 @@ class IngestNode(StageNode):
             self._worker.start()
         self.get_logger().info(
             f'reading {", ".join(s.kind + ":" + s.location for s in self._specs)} '
-            f'-> {POINTS_TOPIC} ({"auto-calibrated" if self._T is None else "extrinsics"})')
+            f'-> {POINTS_TOPIC} ({self._extrinsics_from}'
+            f'{f", root frame {self._tf_root}" if self._extrinsics_from == "/tf_static" else ""})')
 
     # --- configuration ------------------------------------------------------------------
 
@@ -126,10 +133,13 @@ class IngestNode(StageNode):
             raise ValueError(f'cannot mix recorded and live sources: {texts!r}')
         extrinsics = list(param('extrinsics').value)
         n = len(self._specs)
-        if extrinsics == [0.0]:
-            if n > 1:
-                raise ValueError(f'{n} sensors need extrinsics: 6 values each, got none')
-            self._T: list | None = None  # auto-calibrate from the ground
+        self._extrinsics_from = 'extrinsics'
+        if extrinsics == [0.0] and n > 1:
+            self._T: list | None = self._bag_tf_static(n)
+            self._extrinsics_from = '/tf_static'
+        elif extrinsics == [0.0]:
+            self._T = None  # auto-calibrate from the ground
+            self._extrinsics_from = 'auto-calibrated'
         elif len(extrinsics) != 6 * n:
             raise ValueError(f'extrinsics need 6 values per sensor ({6 * n}), got {extrinsics!r}')
         else:
@@ -156,6 +166,25 @@ class IngestNode(StageNode):
         self._status_period_s = float(param('status_period_s').value)
         if not self._status_period_s > 0:
             raise ValueError(f'status_period_s must be > 0, got {self._status_period_s!r}')
+
+    def _bag_tf_static(self, n: int) -> list:
+        """Each sensor's pose from the bags' ``/tf_static``: the chain from its clouds'
+        ``frame_id`` to the root of the tree, which must be one frame for all."""
+        if not all(spec.kind == 'bag' for spec in self._specs):
+            raise ValueError(f'{n} live sensors need extrinsics: 6 values each, got none')
+        poses, roots = [], set()
+        for spec in self._specs:
+            frames, static = read_bag_frames_and_transforms(spec.location, [spec.topic])
+            if not static:
+                raise ValueError(f'{n} sensors need extrinsics: 6 values each, or a '
+                                 f'/tf_static in the bag; {spec.location} has none')
+            root, T = transform_to_root(static, frames[0])
+            roots.add(root)
+            poses.append(T)
+        if len(roots) > 1:
+            raise ValueError(f'the sensors hang from different /tf_static roots: {sorted(roots)}')
+        self._tf_root = roots.pop()
+        return poses
 
     # --- frames in ----------------------------------------------------------------------
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -64,3 +66,18 @@ def test_auto_calibration_needs_points_below_the_sensor() -> None:
 def test_transform_points_names_the_wrong_shape() -> None:
     with pytest.raises(ValueError, match=r'\(N, 3\).*\(4, 2\)'):
         transform_points(np.eye(4), np.zeros((4, 2)))
+
+
+def test_a_sensor_is_placed_in_the_root_of_the_static_transform_tree() -> None:
+    from lidar_fhwa.core.road_frame import transform_to_root
+
+    mount = Extrinsics(0.0, -3.5, 6.0, 0.0, math.radians(45), math.radians(90)).matrix()
+    pole = Extrinsics(1.0, 2.0, 0.0).matrix()
+    static = {'livox_upper': ('pole', mount), 'pole': ('station', pole)}
+    root, T = transform_to_root(static, 'livox_upper')
+    assert root == 'station'
+    assert np.allclose(T, pole @ mount)
+    with pytest.raises(CalibrationError, match="no transform to the frame 'velodyne'"):
+        transform_to_root(static, 'velodyne')
+    with pytest.raises(CalibrationError, match='cycle'):
+        transform_to_root({'a': ('b', pole), 'b': ('a', pole)}, 'a')

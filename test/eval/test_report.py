@@ -11,6 +11,7 @@ from lidar_fhwa.eval.report import (
     RecordLog,
     ReportError,
     build_report,
+    format_carriage_table,
     format_vehicle_table,
     read_records,
     write_report,
@@ -68,3 +69,25 @@ def test_an_unknown_record_kind_is_refused(tmp_path: Path) -> None:
 def test_write_report_leaves_no_partial_file(tmp_path: Path) -> None:
     write_report(build_report([STREAM], source=''), tmp_path / 'report.json')
     assert [p.name for p in tmp_path.iterdir()] == ['report.json']
+
+
+CARRIAGE = {'kind': 'carriage', 'track_id': 4, 'length_m': 13.1, 'width_m': float('nan'),
+            'height_m': 3.05, 'floor_height_m': 1.28, 'rear_corner_m': [-8.5, -1.3, 3.05],
+            'tie_bars_x_m': [1.2, 6.6], 'hausdorff_m': float('nan'), 'mae_m': 0.02,
+            'needs_review': True, 'oversize': ['length']}
+
+
+def test_an_unmeasured_dimension_is_recorded_as_null_and_the_carriage_tabled(
+        tmp_path: Path) -> None:
+    log = RecordLog(tmp_path / 'r.jsonl')
+    log.append(CARRIAGE)  # NaN, as a message's float may carry: no crash, a null
+    log.close()
+    (record,) = read_records(tmp_path / 'r.jsonl')
+    assert record['width_m'] is None and record['hausdorff_m'] is None
+    report = build_report([STREAM, OBS, record], source='')
+    assert report['vehicles'][0]['carriage']['width_m'] is None
+    table = format_carriage_table(report).splitlines()
+    assert table[0] == 'carriages:' and table[1].split()[:3] == ['id', 'length_m', 'width_m']
+    assert table[2].split() == ['4', '13.10', '-', '3.05', '1.28', '1.20', '6.60', '-8.50',
+                                '-1.30', '3.05', '-', 'yes', 'length']
+    assert format_carriage_table(build_report([STREAM, OBS], source='')) == ''

@@ -148,6 +148,9 @@ def test_a_replay_that_fails_at_once_waits_for_its_recorder_however_late(
     (['rate:=-1.0'], 'rate must be >= 0'),
     (['required_status_subscribers:=-1'], 'required_status_subscribers must be >= 0'),
     (['sources:=["bag:/a", "topic:/b"]'], 'cannot mix recorded and live sources'),
+    (['sources:=["topic:/a", "topic:/b"]'], '2 live sensors need extrinsics'),
+    # Two sensors of a bag without extrinsics: their poses come from the bag's /tf_static.
+    (['sources:=["bag:/nope#/a", "bag:/nope#/b"]'], "Bag '/nope' does not exist"),
 ])
 def test_bad_parameter_values_stop_the_node_with_a_clear_message(
     graph_env, params: list[str], message: str
@@ -160,3 +163,14 @@ def test_bad_parameter_values_stop_the_node_with_a_clear_message(
     assert done.returncode == 2
     assert message in done.stderr
     assert 'Traceback' not in done.stderr
+
+
+def test_two_sensors_of_a_bag_without_tf_static_or_extrinsics_stop_clearly(
+        graph_env, ground_bag: Path) -> None:
+    topic = '/points'
+    args = [sys.executable, '-m', 'lidar_fhwa.nodes.ingest', '--ros-args', '-p',
+            f'sources:=["bag:{ground_bag}#{topic}", "bag:{ground_bag}#{topic}"]']
+    done = subprocess.run(args, cwd=ROOT, env=graph_env, capture_output=True, text=True,
+                          timeout=30)
+    assert done.returncode == 2, done.stderr
+    assert 'or a /tf_static in the bag' in done.stderr
