@@ -291,6 +291,55 @@ def cmd_train_object_type(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_calibrate_station(args: argparse.Namespace) -> int:
+    import math
+
+    import numpy as np
+    import yaml
+
+    from lidar_fhwa.core.errors import CoreError
+    from lidar_fhwa.core.road_frame import Extrinsics
+    from lidar_fhwa.core.station_calibration import BoxTarget, calibrate_sensor
+    from lidar_fhwa.io.bags import open_point_source
+    from lidar_fhwa.io.errors import IngestError
+
+    try:
+        params = yaml.safe_load(Path(args.params).read_text())['/**']['ros__parameters']
+        topics = [s.removeprefix('topic:') for s in params['sources']]
+        start = [float(v) for v in params['extrinsics']]
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as error:
+        raise UserError(f'{args.params}: no station sources and extrinsics: {error}') from error
+    if len(start) != 6 * len(topics):
+        raise UserError(f'{args.params}: {len(topics)} sensors need 6 extrinsics each')
+    length, width, height = args.box
+    x, y, yaw = args.at
+    results = []
+    try:
+        target = BoxTarget(length, width, height, x, y, yaw)
+        for k, topic in enumerate(topics):
+            with open_point_source(Path(args.bag), topic=topic) as bag:
+                sweeps = [f.frame.points for f in bag.frames() if f.frame is not None]
+            if not sweeps:
+                raise UserError(f'{args.bag}: no readable sweep on {topic}')
+            points = np.concatenate(sweeps[:args.sweeps])
+            xyz = np.stack([points['x'], points['y'], points['z']], axis=1).astype(np.float64)
+            initial = Extrinsics.from_list(start[6 * k:6 * k + 6])
+            results.append(calibrate_sensor(xyz, target, initial))
+            fit = results[-1]
+            say(f'{topic}: {min(len(sweeps), args.sweeps)} sweeps; x y z '
+                f'{fit.extrinsics.x_m:.3f} {fit.extrinsics.y_m:.3f} {fit.extrinsics.z_m:.3f} m, '
+                f'roll pitch yaw {math.degrees(fit.extrinsics.roll_rad):.2f} '
+                f'{math.degrees(fit.extrinsics.pitch_rad):.2f} '
+                f'{math.degrees(fit.extrinsics.yaw_rad):.2f} deg; residual: box '
+                f'{1e3 * fit.box_rms_m:.1f} mm RMS over {fit.box_points} points, ground '
+                f'{1e3 * fit.ground_rms_m:.1f} mm over {fit.ground_points}')
+    except (CoreError, IngestError) as error:
+        raise UserError(str(error)) from error
+    values = ', '.join(f'{v:.6f}' for fit in results for v in fit.values)
+    say(f'extrinsics: [{values}]')
+    return 0
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from lidar_fhwa.core.bagging import BaggingClassifier
     from lidar_fhwa.core.class_rules import load_rule_table
@@ -613,6 +662,21 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--evaluation', metavar='DIR',
                    help='where the held-out scores go (default: FILE with .evaluation)')
     p.set_defaults(func=cmd_train_object_type)
+
+    p = sub.add_parser('calibrate-station',
+                       help="fit the inspection station's sensor extrinsics to a recorded "
+                            'calibration box on the lane; prints them and the residual')
+    p.add_argument('bag', help='a recording of the still box, one point topic per sensor')
+    p.add_argument('--box', nargs=3, type=float, required=True, metavar=('L', 'W', 'H'),
+                   help='its size [m]; tall enough (about 2.5 m) for the upper sensor to '
+                        'see its near face')
+    p.add_argument('--at', nargs=3, type=float, default=(0.0, 0.0, 0.0),
+                   metavar=('X', 'Y', 'YAW'), help='its footprint centre [m] and yaw [deg], '
+                                                   'station frame (default: 0 0 0)')
+    p.add_argument('--sweeps', type=int, default=10, help='sweeps per sensor (default 10)')
+    p.add_argument('--params', default=str(ROOT / 'config' / 'station_ingest.yaml'),
+                   help='the sources and start extrinsics (default: config/station_ingest.yaml)')
+    p.set_defaults(func=cmd_calibrate_station)
 
     p = sub.add_parser('export', help="a report's vehicles as FHWA TMG records: per-vehicle W "
                                       'and per-interval class counts C')
