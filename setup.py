@@ -24,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'classification = lidar_fhwa.nodes.classification:main',
+            'inspection = lidar_fhwa.nodes.inspection:main',
             'ingest = lidar_fhwa.nodes.ingest:main',
             'reconstruction = lidar_fhwa.nodes.reconstruction:main',
             'recorder = lidar_fhwa.nodes.recorder:main',

@@ -35,3 +35,7 @@ class RuleTableError(CoreError):
 
 class ModelFileError(CoreError):
     """A classifier file that cannot be read, or features it was not trained on."""
+
+
+class InspectionError(CoreError, ValueError):
+    """A vehicle model with no carriage to measure: empty, not finite, or a car."""

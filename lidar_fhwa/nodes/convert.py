@@ -12,16 +12,25 @@ from builtin_interfaces.msg import Duration as DurationMsg
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
-from lidar_fhwa_msgs.msg import DetectedObject, Track, VehicleClassification, VehicleObservation
+from lidar_fhwa_msgs.msg import (
+    CarriageInspection,
+    DetectedObject,
+    OversizeAlarm,
+    Track,
+    VehicleClassification,
+    VehicleObservation,
+)
 from lidar_fhwa_msgs.msg import VehicleModel as VehicleModelMsg
 from scipy.spatial.transform import Rotation
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker
 
 from lidar_fhwa.core.classification import VehicleClass
+from lidar_fhwa.core.inspection import CarriageMeasurement
 from lidar_fhwa.core.objects import Detection, OrientedBox
 from lidar_fhwa.core.profile import LowerProfile
 from lidar_fhwa.core.reconstruction import VehicleModel, VehiclePass
+from lidar_fhwa.core.size_limits import OversizeAlarm as Alarm
 from lidar_fhwa.core.tracking import TrackSnapshot, TrackState, VehicleTrack
 from lidar_fhwa.io import POINT_DTYPE, Frame, to_point_frame
 from lidar_fhwa.io.model_points import model_points, split_model_points
@@ -273,3 +282,44 @@ def class_label_marker(result: VehicleClass, model: VehicleModelMsg, frame_id: s
         pose=Pose(position=Point(x=0.0, y=float(model.lateral_offset), z=model.height + 1.2)),
         scale=Vector3(z=0.7), color=ColorRGBA(r=1.0, g=0.9, b=0.2, a=1.0), text=label,
         lifetime=DurationMsg(sec=int(lifetime_s), nanosec=int(lifetime_s % 1 * 1e9)))
+
+
+def _dimension(alarm: Alarm) -> str:
+    """The message's dimension names: "length", "width", "height"."""
+    return alarm.dimension.removesuffix('_m')
+
+
+def carriage_msg(measurement: CarriageMeasurement, rear_corner: npt.ArrayLike,
+                 alarms: Sequence[Alarm], model: VehicleModelMsg,
+                 frame_id: str) -> CarriageInspection:
+    """A carriage as measured; ``rear_corner`` in the station frame at the pass time."""
+    x, y, z = (float(v) for v in rear_corner)
+    return CarriageInspection(
+        header=Header(stamp=model.pass_time, frame_id=frame_id), track_id=model.track_id,
+        length=measurement.length_m, width=measurement.width_m, height=measurement.height_m,
+        floor_height=measurement.floor_height_m, rear_corner=Point(x=x, y=y, z=z),
+        tie_bars_x=list(measurement.tie_bars_x_m), hausdorff=measurement.hausdorff_m,
+        mae=measurement.mae_m, needs_review=measurement.needs_review,
+        oversize=sorted({_dimension(a) for a in alarms}),
+        alarms=[OversizeAlarm(dimension=_dimension(a), profile=a.profile, measured=a.measured,
+                              limit=a.limit, margin=a.margin) for a in alarms])
+
+
+def carriage_markers(measurement: CarriageMeasurement, rear_corner: npt.ArrayLike,
+                     alarms: Sequence[Alarm], model: VehicleModelMsg, frame_id: str,
+                     lifetime_s: float = 10.0) -> list[Marker]:
+    """The dimensions written over the carriage's rear corner: red with each limit it is
+    over, green when it is within them all."""
+    x, y, z = (float(v) for v in rear_corner)
+    lines = [f'{model.track_id}: {measurement.length_m:.2f} x {measurement.width_m:.2f} x '
+             f'{measurement.height_m:.2f} m' + (' (review)' if measurement.needs_review else '')]
+    lines += [f'OVERSIZE {_dimension(a)} {a.measured:.2f} > {a.limit:.2f} m ({a.profile})'
+              for a in alarms]
+    colour = ColorRGBA(r=1.0, g=0.2, b=0.2, a=1.0) if alarms else ColorRGBA(r=0.3, g=1.0,
+                                                                             b=0.3, a=1.0)
+    return [Marker(
+        header=Header(stamp=model.pass_time, frame_id=frame_id), ns='carriage',
+        id=model.track_id, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD,
+        pose=Pose(position=Point(x=x, y=y, z=z + 1.0)), scale=Vector3(z=0.5), color=colour,
+        text='\n'.join(lines),
+        lifetime=DurationMsg(sec=int(lifetime_s), nanosec=int(lifetime_s % 1 * 1e9)))]

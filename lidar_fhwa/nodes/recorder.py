@@ -22,7 +22,9 @@ from lidar_fhwa.eval.report import RecordLog, build_report, read_records, write_
 from lidar_fhwa.io import IngestError
 from lidar_fhwa.io.model_points import write_model_pcd
 from lidar_fhwa.nodes.base import (
+    CARRIAGE_TOPIC,
     CLASSES_TOPIC,
+    MODELS_TOPIC,
     STATUS_QOS,
     VEHICLE_QOS,
     ParameterValueError,
@@ -40,9 +42,9 @@ from lidar_fhwa.nodes.records import (
 
 VEHICLE_TOPICS = (
     ('/lidar_fhwa/observations', VehicleObservation, observation_record),
-    ('/lidar_fhwa/vehicles/model', VehicleModel, model_record),
+    (MODELS_TOPIC, VehicleModel, model_record),
     (CLASSES_TOPIC, VehicleClassification, classification_record),
-    ('/lidar_fhwa/vehicles/carriage', CarriageInspection, carriage_record),
+    (CARRIAGE_TOPIC, CarriageInspection, carriage_record),
 )
 
 

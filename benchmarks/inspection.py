@@ -1,0 +1,177 @@
+"""Carriage inspection against the simulator's truth: station passes and the paper's trucks.
+
+    ./lidar-fhwa env -- python benchmarks/inspection.py [--seed 0] [--passes 20]
+        [--repeats 10] [--speed-error 0.01] [--workers 1]
+
+Each pass is one truck driven through the simulated inspection station past both Livox HAPs
+(`lidar_fhwa.sim.inspection_passes`), reconstructed with the tracker's speed ``speed-error``
+off (issue 4 measured 1 %), and measured by `inspect_carriage`. Two tables:
+
+1. ``--passes`` random carriages (open with 0-6 tie bars and often cargo, sometimes heaped over
+   the walls, or closed; 4.5-13 m; up to 20 km/h; either direction; dust up to 0.02 echoes
+   a ray): the share of passes within +-5 cm for length, width, height and floor height,
+   tie bars all found within +-5 cm, the right-rear top corner within +-8 cm in the station
+   frame at the pass time, and how many passes with a true error over 10 cm (length, width,
+   height, floor or corner) were flagged ``needs_review``.
+2. The paper's four trucks (its Table 1) measured ``--repeats`` times each (new seed, speed
+   and dust each time): mean and standard deviation of each dimension against the truth.
+
+Also the time of one `inspect_carriage` call (one core) and of the model it was given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from lidar_fhwa.core.errors import CoreError
+from lidar_fhwa.core.inspection import inspect_carriage, point_at_pass_time
+from lidar_fhwa.sim.inspection_passes import (
+    MAX_SPEED_MPS,
+    PAPER_VEHICLES,
+    CarriageSpec,
+    PassOptions,
+    carriage_truck,
+    random_carriage_spec,
+    reconstruct_inspection_pass,
+    simulate_inspection_pass,
+)
+
+TOLERANCE_M = 0.05
+CORNER_TOLERANCE_M = 0.08
+REVIEW_ERROR_M = 0.10
+DIMENSIONS = ('length_m', 'width_m', 'height_m', 'floor_height_m')
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One pass measured: errors against the truth [m], NaN where nothing was measured."""
+
+    label: str
+    open_top: bool
+    errors: dict[str, float]
+    bars_ok: bool | None
+    """All tie bars found within 5 cm (None: the carriage has none)."""
+    corner_m: float
+    needs_review: bool
+    reasons: tuple[str, ...]
+    failed: str
+    inspect_s: float
+    model_points: int
+
+    @property
+    def worst_m(self) -> float:
+        values = [abs(v) for v in self.errors.values()] + [self.corner_m]
+        return math.inf if any(math.isnan(v) for v in values) else max(values)
+
+
+def run_pass(job: tuple[str, CarriageSpec, int, float]) -> Outcome:
+    """Simulate, reconstruct and measure one pass (in a worker process)."""
+    label, spec, seed, speed_error = job
+    rng = np.random.default_rng([seed, 99])
+    options = PassOptions(speed_mps=float(rng.uniform(1.5, MAX_SPEED_MPS)),
+                          direction=1 if rng.random() < 0.5 else -1,
+                          lane_y_m=float(rng.uniform(-0.3, 0.3)),
+                          dust_rate=float(rng.uniform(0.0, 0.02)))
+    inspection = simulate_inspection_pass(carriage_truck(spec), options, seed=seed)
+    truth = inspection.carriage
+    nan = dict.fromkeys(DIMENSIONS, math.nan)
+    try:
+        model = reconstruct_inspection_pass(inspection, speed_error=speed_error)
+        start = time.process_time()
+        m = inspect_carriage(model.points, near=inspection.near)
+        spent = time.process_time() - start
+    except CoreError as error:
+        return Outcome(label, spec.open_top, nan, None, math.nan, True, (), str(error),
+                       math.nan, 0)
+    errors = {k: getattr(m, k) - getattr(truth, k) for k in DIMENSIONS}
+    bars_ok = None
+    if truth.tie_bars_x_m:
+        bars_ok = (len(m.tie_bars_x_m) == len(truth.tie_bars_x_m)
+                   and bool(np.all(np.abs(np.subtract(m.tie_bars_x_m, truth.tie_bars_x_m))
+                                   <= TOLERANCE_M)))
+    corner = point_at_pass_time(m.rear_corner, frame_stamps_ns=model.frame_stamps_ns,
+                                frame_poses=model.frame_poses, pass_time_ns=model.pass_time_ns)
+    return Outcome(label, spec.open_top, errors, bars_ok,
+                   float(np.linalg.norm(corner - inspection.true_rear_corner())),
+                   m.needs_review, m.review_reasons, '', spent, len(model.points))
+
+
+def share(flags: list[bool]) -> str:
+    return f'{100 * np.mean(flags):.0f} % ({sum(flags)}/{len(flags)})' if flags else '-'
+
+
+def pass_table(outcomes: list[Outcome]) -> None:
+    print('| carriages | passes | failed | length | width | height | floor | tie bars | '
+          'rear corner | error > 10 cm flagged | flagged |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
+    for name, group in (('open', [o for o in outcomes if o.open_top]),
+                        ('closed', [o for o in outcomes if not o.open_top]),
+                        ('all', outcomes)):
+        done = [o for o in group if not o.failed]
+        within = [share([abs(o.errors[k]) <= TOLERANCE_M for o in done]) for k in DIMENSIONS]
+        bars = share([bool(o.bars_ok) for o in done if o.bars_ok is not None])
+        corner = share([o.corner_m <= CORNER_TOLERANCE_M for o in done])
+        bad = [o for o in done if o.worst_m > REVIEW_ERROR_M]
+        flagged = share([o.needs_review for o in bad])
+        print(f'| {name} | {len(group)} | {len(group) - len(done)} | {" | ".join(within)} | '
+              f'{bars} | {corner} | {flagged} | {share([o.needs_review for o in done])} |')
+
+
+def paper_table(outcomes: list[Outcome]) -> None:
+    print('| truck | truth L x W x H [cm] | runs | length error mean / sd [cm] | width | '
+          'height | floor | tie bars within 5 cm | flagged |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    for name, spec in PAPER_VEHICLES.items():
+        done = [o for o in outcomes if o.label == name and not o.failed]
+        cells = []
+        for k in DIMENSIONS:
+            e = np.array([o.errors[k] for o in done]) * 100
+            cells.append(f'{np.mean(e):+.1f} / {np.std(e):.1f}' if e.size else '-')
+        truth = ' x '.join(f'{v * 100:.0f}' for v in (spec.length_m, spec.width_m,
+                                                       spec.wall_height_m))
+        bars = share([bool(o.bars_ok) for o in done])
+        print(f'| {name} | {truth} | {len(done)} | {" | ".join(cells)} | {bars} | '
+              f'{share([o.needs_review for o in done])} |')
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seed', type=int, default=0, help='simulation seed')
+    parser.add_argument('--passes', type=int, default=20, help='random station passes')
+    parser.add_argument('--repeats', type=int, default=10, help='runs of each paper truck')
+    parser.add_argument('--speed-error', type=float, default=0.01,
+                        help="the tracker's speed error given to reconstruction")
+    parser.add_argument('--workers', type=int, default=1, help='processes')
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    jobs = [(f'random_{i}', random_carriage_spec(rng), args.seed * 10_000 + i, args.speed_error)
+            for i in range(args.passes)]
+    jobs += [(name, spec, args.seed * 10_000 + 1000 * (k + 1) + r, args.speed_error)
+             for k, (name, spec) in enumerate(PAPER_VEHICLES.items())
+             for r in range(args.repeats)]
+    with ProcessPoolExecutor(args.workers) as pool:
+        outcomes = list(pool.map(run_pass, jobs))
+    random_passes = [o for o in outcomes if o.label.startswith('random_')]
+    print(f'seed {args.seed}, speed error {args.speed_error:+.0%}, tolerance +-5 cm '
+          f'(corner +-8 cm)\n')
+    pass_table(random_passes)
+    print()
+    paper_table([o for o in outcomes if not o.label.startswith('random_')])
+    timed = [o for o in outcomes if not o.failed]
+    print(f'\ninspect_carriage: median {np.median([o.inspect_s for o in timed]):.2f} s CPU a '
+          f'model of median {np.median([o.model_points for o in timed]) / 1e3:.0f} k points')
+    for o in outcomes:
+        if o.failed or (o.worst_m > REVIEW_ERROR_M and not o.needs_review):
+            errors = {k: round(v, 3) for k, v in o.errors.items()}
+            print(f'  {o.label}: {o.failed or "unflagged"} {errors} corner {o.corner_m:.3f} '
+                  f'{o.reasons}')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,20 @@
+# The two-Livox HAP truck inspection station (launch_scripts/station.yaml): what differs from
+# the roadside graph (ingest's part in config/station_ingest.yaml). Station frame: x along the lane in the direction of travel, y left,
+# z up, origin on the ground at the lane centre abreast of the sensors.
+segmentation:
+  ros__parameters:
+    sensor_model: HAP                # background cells over the HAP's elevation bands
+    # The HAP's non-repeating pattern fills its cells over seconds, not one sweep: a cell not
+    # yet seen would make its first points foreground.
+    warmup_frames: 40
+    frame_id: station
+tracking:
+  ros__parameters:
+    frame_id: station
+    roi_y_m: [-4.0, 4.0]             # the lane and its kerbs: not the booth or the far wall
+    # The object-type network learnt roadside VLP-32C views; an inspection lane carries
+    # trucks only, so every track goes on.
+    object_type_model: ""
+inspection:
+  ros__parameters:
+    frame_id: station

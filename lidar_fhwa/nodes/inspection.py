@@ -1,0 +1,161 @@
+"""inspection: a vehicle model in, its carriage's dimensions, tie bars and oversize alarms out.
+
+The carriage is measured by `core.inspection.inspect_carriage`; its right-rear top corner is
+put into the station frame at the pass time with the model's frame poses, and each
+dimension is checked against the limit profiles named in ``limit_profiles``
+(``size_limits_file``, default ``config/size_limits.yaml``). A model without a carriage (a
+car, a bare tractor) is counted, not published.
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+import traceback
+from pathlib import Path
+
+from diagnostic_msgs.msg import DiagnosticArray
+from lidar_fhwa_msgs.msg import CarriageInspection, VehicleModel
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from visualization_msgs.msg import MarkerArray
+
+from lidar_fhwa.core.errors import CoreError, InspectionError
+from lidar_fhwa.core.ingest import DropCounter
+from lidar_fhwa.core.inspection import InspectionConfig, inspect_carriage, point_at_pass_time
+from lidar_fhwa.core.size_limits import load_limit_profiles, oversize_alarms, select_profiles
+from lidar_fhwa.io import IngestError
+from lidar_fhwa.nodes.base import (
+    CARRIAGE_TOPIC,
+    MARKERS_TOPIC,
+    MODELS_TOPIC,
+    VEHICLE_QOS,
+    ParameterValueError,
+    StageNode,
+    declare_config,
+    run_node,
+    shipped,
+)
+from lidar_fhwa.nodes.convert import (
+    carriage_markers,
+    carriage_msg,
+    diagnostics_msg,
+    model_of,
+)
+
+SHIPPED_LIMITS = Path('config') / 'size_limits.yaml'
+
+
+class InspectionNode(StageNode):
+    def __init__(self, **node_kwargs: object) -> None:
+        super().__init__('inspection', **node_kwargs)
+        self.declare_parameter('size_limits_file', '')
+        self.declare_parameter('limit_profiles', ['us_federal'])
+        self.declare_parameter('alarm_margin_m', 0.05)
+        self.declare_parameter('frame_id', 'station')
+        self.declare_parameter('status_period_s', 1.0)
+        self.declare_parameter('drain_s', 1.0)
+        param = self.get_parameter
+        try:
+            self._config = declare_config(self, InspectionConfig())
+            limits = str(param('size_limits_file').value) or shipped(SHIPPED_LIMITS)
+            self._profiles = select_profiles(load_limit_profiles(limits),
+                                             list(param('limit_profiles').value))
+            self._margin_m = float(param('alarm_margin_m').value)
+            if not 0 <= self._margin_m < 1:
+                raise ValueError(f'alarm_margin_m must be within 0..1 m, got {self._margin_m!r}')
+        except (CoreError, ValueError, TypeError) as error:
+            raise ParameterValueError(str(error)) from error
+        self._frame_id = str(param('frame_id').value)
+        self._drain_s = float(param('drain_s').value)
+        if not 0 <= self._drain_s <= 10:
+            raise ParameterValueError(f'drain_s must be within 0..10 s, got {self._drain_s!r}')
+        self.drops = DropCounter()
+        self.models = 0
+        self.inspected = 0
+        self.no_carriage = 0
+        self.needs_review = 0
+        self.alarms: collections.Counter[str] = collections.Counter()
+        self._inspect_s_max = 0.0
+        self._carriage_pub = self.create_publisher(CarriageInspection, CARRIAGE_TOPIC,
+                                                   VEHICLE_QOS)
+        self._markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(VehicleModel, MODELS_TOPIC, self._on_model, VEHICLE_QOS)
+        self.create_timer(float(param('status_period_s').value), self._publish_diagnostics)
+        self.get_logger().info(f'limits: {", ".join(p.name for p in self._profiles)} from '
+                               f'{limits}, margin {self._margin_m} m')
+
+    def _on_model(self, msg: VehicleModel) -> None:
+        self.models += 1
+        track_id = int(msg.track_id)
+        started = time.perf_counter()
+        try:
+            model = model_of(msg)
+            # The station's sensors stand on the lane's right: the vehicle's near side is
+            # its right (-y) when it drives along +x.
+            measurement = inspect_carriage(model.points, self._config, near=-model.direction)
+            corner = point_at_pass_time(
+                measurement.rear_corner, frame_stamps_ns=model.frame_stamps_ns,
+                frame_poses=model.frame_poses, pass_time_ns=model.pass_time_ns)
+            alarms = [a for p in self._profiles
+                      for a in oversize_alarms(measurement, p, self._margin_m)]
+        except InspectionError as error:
+            self.no_carriage += 1
+            self.get_logger().info(f'track {track_id}: no carriage measured: {error}')
+            return
+        except (CoreError, IngestError) as error:
+            self.drops.add('malformed model')
+            self.get_logger().warn(f'track {track_id}: malformed model: {error}')
+            return
+        except Exception:  # noqa: BLE001 - a live graph outlives one vehicle's bug
+            self.drops.add('internal error')
+            self.get_logger().error(f'track {track_id}: internal error:\n'
+                                    f'{traceback.format_exc()}')
+            return
+        self._inspect_s_max = max(self._inspect_s_max, time.perf_counter() - started)
+        self._carriage_pub.publish(carriage_msg(measurement, corner, alarms, msg,
+                                                self._frame_id))
+        self._markers_pub.publish(MarkerArray(markers=carriage_markers(
+            measurement, corner, alarms, msg, self._frame_id)))
+        self.inspected += 1
+        self.needs_review += measurement.needs_review
+        # Vehicles over a limit, each dimension once however many profiles it breaks.
+        self.alarms.update({a.dimension.removesuffix('_m') for a in alarms})
+        over = '; '.join(f'{a.dimension} {a.measured:.2f} > {a.limit:.2f} ({a.profile})'
+                         for a in alarms) or 'none'
+        self.get_logger().info(
+            f'track {track_id}: carriage {measurement.length_m:.2f} x {measurement.width_m:.2f}'
+            f' x {measurement.height_m:.2f} m, floor {measurement.floor_height_m:.2f} m, '
+            f'{len(measurement.tie_bars_x_m)} tie bars, Hausdorff {measurement.hausdorff_m:.2f}'
+            f' m{" (review)" if measurement.needs_review else ""}; oversize: {over}')
+
+    def _publish_diagnostics(self) -> None:
+        values = {'models': self.models, 'inspected': self.inspected,
+                  'no_carriage': self.no_carriage, 'needs_review': self.needs_review,
+                  'models_dropped': self.drops.total,
+                  'inspect_ms_max': 1e3 * self._inspect_s_max,
+                  **{f'oversize_{d}': n for d, n in sorted(self.alarms.items())}}
+        self._diag_pub.publish(diagnostics_msg(
+            self.get_clock().now().to_msg(), 'lidar_fhwa/inspection', values,
+            warn=bool(self.drops.total), message='; '.join(self.drops.lines())))
+
+    def drain(self, executor: SingleThreadedExecutor) -> None:
+        # Reconstruction has sent its last models before this node is stopped: take those
+        # still arriving, then make sure the recorder has every carriage.
+        self.spin_until_quiet(executor, self._drain_s, lambda: self.models)
+        self._carriage_pub.wait_for_all_acked(Duration(seconds=5))
+        self._publish_diagnostics()
+        self.get_logger().info(f'{self.inspected} carriages of {self.models} models '
+                               f'({self.no_carriage} without one, {self.drops.total} dropped)')
+
+
+NODE_CLASS = InspectionNode
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(InspectionNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

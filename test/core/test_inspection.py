@@ -1,0 +1,231 @@
+"""Carriages measured from simulated inspection-station passes, reconstructed as the graph
+would (the tracker's speed 1 % off), against the simulator's truth."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lidar_fhwa.core.errors import ConfigError, InspectionError
+from lidar_fhwa.core.inspection import (
+    CarriageMeasurement,
+    InspectionConfig,
+    inspect_carriage,
+    point_at_pass_time,
+)
+from lidar_fhwa.core.reconstruction import VehicleModel, yaw_pose
+from lidar_fhwa.eval.carriage_plot import carriage_frame_points, plot_carriage
+from lidar_fhwa.sim.inspection_passes import (
+    PAPER_VEHICLES,
+    CarriageSpec,
+    InspectionPass,
+    PassOptions,
+    carriage_truck,
+    reconstruct_inspection_pass,
+    simulate_inspection_pass,
+)
+
+TOLERANCE_M = 0.05
+"""The paper's +-5 cm on length, width, height, and issue 7's on tie-bar positions."""
+CORNER_TOLERANCE_M = 0.08
+
+CASES = {
+    'open_with_tie_bars': (PAPER_VEHICLES['paper_2'], PassOptions(speed_mps=5.0)),
+    'closed_box': (CarriageSpec(7.0, open_top=False, wall_height_m=2.4, floor_height_m=1.0,
+                                cab_gap_m=0.3), PassOptions(speed_mps=5.5)),
+    # A cab 1.8 m taller than the walls, 15 cm ahead of them: it hides the carriage's front
+    # from the upper sensor once the truck is past.
+    'hidden_by_cab': (CarriageSpec(6.0, wall_height_m=1.0, floor_height_m=1.1, cab_height_m=3.9,
+                                   cab_gap_m=0.15, tie_bars_x_m=(2.0, 4.0)),
+                      PassOptions(speed_mps=5.0)),
+    'cargo_heaped': (CarriageSpec(7.5, wall_height_m=1.2, tie_bars_x_m=(1.5, 3.75, 6.0),
+                                  cargo_fill=1.5), PassOptions(speed_mps=5.0)),
+    'reversed': (CarriageSpec(6.5, tie_bars_x_m=(2.0, 4.5)),
+                 PassOptions(speed_mps=5.0, direction=-1)),
+    'heavy_dust': (CarriageSpec(6.5, tie_bars_x_m=(3.2,)),
+                   PassOptions(speed_mps=5.0, dust_rate=0.03)),
+    'upper_sensor_only': (PAPER_VEHICLES['paper_2'],
+                          PassOptions(speed_mps=5.0, sensors=('upper',))),
+    'lower_sensor_only': (PAPER_VEHICLES['paper_2'],
+                          PassOptions(speed_mps=5.0, sensors=('lower',))),
+    # The cab 5 cm ahead of the carriage: no gap to find between them.
+    'cab_flush': (CarriageSpec(6.0, tie_bars_x_m=(3.0,), cab_gap_m=0.05),
+                  PassOptions(speed_mps=5.0)),
+}
+
+
+@dataclass(frozen=True)
+class Inspected:
+    inspection: InspectionPass
+    model: VehicleModel
+
+
+@cache
+def inspected(case: str) -> Inspected:
+    spec, options = CASES[case]
+    inspection = simulate_inspection_pass(carriage_truck(spec), options, seed=7)
+    return Inspected(inspection, reconstruct_inspection_pass(inspection))
+
+
+@cache
+def measured(case: str) -> CarriageMeasurement:
+    done = inspected(case)
+    return inspect_carriage(done.model.points, near=done.inspection.near)
+
+
+def dimension_errors(case: str) -> dict[str, float]:
+    truth, m = inspected(case).inspection.carriage, measured(case)
+    return {'length_m': m.length_m - truth.length_m, 'width_m': m.width_m - truth.width_m,
+            'height_m': m.height_m - truth.height_m,
+            'floor_height_m': m.floor_height_m - truth.floor_height_m}
+
+
+def corner_error(case: str) -> float:
+    done, m = inspected(case), measured(case)
+    corner = point_at_pass_time(m.rear_corner, frame_stamps_ns=done.model.frame_stamps_ns,
+                                frame_poses=done.model.frame_poses,
+                                pass_time_ns=done.model.pass_time_ns)
+    return float(np.linalg.norm(corner - done.inspection.true_rear_corner()))
+
+
+@pytest.mark.parametrize('case', ['open_with_tie_bars', 'hidden_by_cab', 'cargo_heaped',
+                                  'reversed', 'heavy_dust'])
+def test_open_carriages_are_measured_within_5_cm(case: str) -> None:
+    errors = dimension_errors(case)
+    assert all(abs(e) <= TOLERANCE_M for e in errors.values()), errors
+    assert measured(case).open_top
+    assert corner_error(case) <= CORNER_TOLERANCE_M
+
+
+@pytest.mark.parametrize('case', ['open_with_tie_bars', 'hidden_by_cab', 'reversed',
+                                  'heavy_dust'])
+def test_every_tie_bar_is_found_within_5_cm_of_the_truth(case: str) -> None:
+    truth = inspected(case).inspection.carriage.tie_bars_x_m
+    found = measured(case).tie_bars_x_m
+    assert len(found) == len(truth), (found, truth)
+    assert np.allclose(found, truth, atol=TOLERANCE_M), (found, truth)
+
+
+def test_a_closed_box_is_measured_and_reported_closed() -> None:
+    errors = dimension_errors('closed_box')
+    m = measured('closed_box')
+    assert not m.open_top
+    assert m.tie_bars_x_m == ()
+    assert all(abs(errors[k]) <= TOLERANCE_M for k in ('width_m', 'height_m', 'floor_height_m')), (
+        errors)
+    # The box's flat sides let reconstruction slide the frames that saw them along the box:
+    # the side wall then ends off the rear face, and the length is flagged, not trusted.
+    assert abs(errors['length_m']) <= TOLERANCE_M or 'rear' in m.review_reasons, (
+        errors, m.review_reasons)
+
+
+def test_cargo_heaped_over_the_walls_raises_the_overall_height_not_the_walls() -> None:
+    m, truth = measured('cargo_heaped'), inspected('cargo_heaped').inspection.carriage
+    assert abs(m.height_m - truth.height_m) <= TOLERANCE_M
+    assert m.overall_height_m > truth.height_m + 0.3
+    # The heap hides some bars; none is reported where there is none.
+    assert all(min(abs(x - t) for t in truth.tie_bars_x_m) <= TOLERANCE_M
+               for x in m.tie_bars_x_m), m.tie_bars_x_m
+    assert not m.needs_review, m.review_reasons
+
+
+def test_heavy_dust_is_removed_and_does_not_call_for_review() -> None:
+    m = measured('heavy_dust')
+    assert m.dust_removed > 0
+    assert m.hausdorff_m < InspectionConfig().review_hausdorff_m
+
+
+def test_a_clean_pass_needs_no_review() -> None:
+    m = measured('open_with_tie_bars')
+    assert not m.needs_review, m.review_reasons
+    assert m.mae_m < InspectionConfig().review_mae_m
+
+
+def test_without_the_lower_sensor_the_floor_is_flagged_for_review() -> None:
+    m = measured('upper_sensor_only')
+    assert m.needs_review
+    assert 'floor_unseen' in m.review_reasons
+
+
+def test_without_the_upper_sensor_the_side_wall_is_missing_and_says_so() -> None:
+    # The lower sensor sees the side up to about 1.4 m abreast and 2.3 m at its field's
+    # edges: too little of the side band for a carriage.
+    done = inspected('lower_sensor_only')
+    with pytest.raises(InspectionError, match='no upper sensor'):
+        inspect_carriage(done.model.points, near=done.inspection.near)
+
+
+def test_a_carriage_measured_more_than_10_cm_wrong_is_flagged_for_review() -> None:
+    errors = dimension_errors('cab_flush')
+    assert max(abs(e) for e in errors.values()) > 0.1, errors
+    m = measured('cab_flush')
+    assert m.needs_review
+    assert 'no_cab_gap' in m.review_reasons
+
+
+def test_a_model_with_a_misregistered_rear_is_flagged_for_review() -> None:
+    # The side walls' rear 1.5 m of a good model again, 0.3 m further back: frames that saw
+    # the side registered 0.3 m off those that saw the rear face.
+    done = inspected('open_with_tie_bars')
+    points = done.model.points
+    walls = np.abs(points[:, 1]) > np.percentile(np.abs(points[:, 1]), 99) - 0.1
+    rear = points[(points[:, 0] < points[:, 0].min() + 1.5) & walls] - (0.3, 0.0, 0.0)
+    m = inspect_carriage(np.concatenate([points, rear]), near=done.inspection.near)
+    assert m.needs_review, m
+
+
+@pytest.mark.parametrize(('points', 'match'), [
+    (np.zeros((0, 3)), 'at least'),
+    (np.zeros((10, 2)), 'shape'),
+    (np.full((1000, 3), np.nan), 'finite'),
+])
+def test_points_that_are_no_model_raise(points: np.ndarray, match: str) -> None:
+    with pytest.raises(InspectionError, match=match):
+        inspect_carriage(points)
+
+
+def test_a_car_has_no_carriage_to_measure() -> None:
+    # A 4.5 m car's surface, 1.45 m tall: nothing stands in the side band.
+    rng = np.random.default_rng(0)
+    car = rng.uniform((-2.25, -0.9, 0.2), (2.25, 0.9, 1.45), (20_000, 3))
+    with pytest.raises(InspectionError, match='a car'):
+        inspect_carriage(car)
+
+
+def test_config_values_out_of_range_name_the_field() -> None:
+    with pytest.raises(ConfigError, match=r'InspectionConfig\.icp_threshold_share'):
+        InspectionConfig(icp_threshold_share=0.0)
+    with pytest.raises(ConfigError, match=r'InspectionConfig\.side_band_m'):
+        InspectionConfig(side_band_m=(2.0, 1.0))
+
+
+def test_a_point_at_the_pass_time_is_interpolated_between_frame_poses() -> None:
+    # A vehicle driving along +x at 5 m/s, turned 90 deg: frames at 0 and 1 s.
+    stamps = np.array([0, 1_000_000_000])
+    poses = [np.linalg.inv(yaw_pose(np.pi / 2, (x, 2.0, 0.0))) for x in (0.0, 5.0)]
+    point = point_at_pass_time([1.0, 0.0, 3.0], frame_stamps_ns=stamps, frame_poses=poses,
+                               pass_time_ns=400_000_000)
+    assert np.allclose(point, [2.0, 3.0, 3.0])
+    later = point_at_pass_time([1.0, 0.0, 3.0], frame_stamps_ns=stamps, frame_poses=poses,
+                               pass_time_ns=2_000_000_000)
+    assert np.allclose(later, [10.0, 3.0, 3.0])
+
+
+def test_poses_that_do_not_match_the_stamps_raise() -> None:
+    with pytest.raises(InspectionError, match='poses'):
+        point_at_pass_time([0.0, 0.0, 0.0], frame_stamps_ns=[0, 1], frame_poses=[np.eye(4)],
+                           pass_time_ns=0)
+
+
+def test_a_carriage_picture_is_written(tmp_path: Path) -> None:
+    done = inspected('open_with_tie_bars')
+    out = plot_carriage(done.model.points, measured('open_with_tie_bars'),
+                        tmp_path / 'carriage.png', title='paper_2')
+    assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    # In the carriage frame the rear edge is x = 0 and the walls stand at +-width/2.
+    local = carriage_frame_points(done.model.points, measured('open_with_tie_bars'))
+    assert abs(np.percentile(local[:, 0], 0.5)) < 0.1
