@@ -44,4 +44,5 @@
     # Oversize alarms:
     size_limits_file: ""             # "" = the shipped config/size_limits.yaml
     limit_profiles: [us_federal, california]
+    sensor_y_m: 0.0                  # road y of the sensors: 0 at a roadside pole, -3.5 at the station
     alarm_margin_m: 0.05             # an alarm when measured - margin > limit

@@ -7,9 +7,9 @@ profiles:
   us_federal:
     width_m: 2.59        # 102 in
     # height: none federal; each state sets its own (see california).
-    length_m: 14.63      # 48 ft: the semitrailer length states must allow at least; a state
-                         # may allow more (53 ft in many). Twins: 28 ft each (8.53 m), not
-                         # told apart here. Whole-vehicle length: no federal limit.
+    # length: none. The federal 48 ft (14.63 m) is the semitrailer length states must allow
+    # at least, not a maximum: most allow 53 ft, and a 53 ft van is legal. Twins: 28 ft each
+    # (8.53 m), not told apart here. Whole-vehicle length: no federal limit.
   california:
     width_m: 2.6
     height_m: 4.27       # 14 ft

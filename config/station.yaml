@@ -18,3 +18,4 @@ tracking:
 inspection:
   ros__parameters:
     frame_id: station
+    sensor_y_m: -3.5                 # both sensors stand on the lane's right

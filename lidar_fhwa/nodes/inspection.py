@@ -4,7 +4,9 @@ The carriage is measured by `core.inspection.inspect_carriage`; its right-rear t
 put into the station frame at the pass time with the model's frame poses, and each
 dimension is checked against the limit profiles named in ``limit_profiles``
 (``size_limits_file``, default ``config/size_limits.yaml``). A model without a carriage (a
-car, a bare tractor) is counted, not published.
+car, a bare tractor) is counted, not published. ``sensor_y_m`` says where the sensors stand
+across the road (0 for a roadside pole: the road frame's origin is below it; -3.5 at the
+station): the side of the vehicle they see follows from it.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from visualization_msgs.msg import MarkerArray
 
+from lidar_fhwa.core.axles import near_side
 from lidar_fhwa.core.errors import CoreError, InspectionError
 from lidar_fhwa.core.ingest import DropCounter
 from lidar_fhwa.core.inspection import InspectionConfig, inspect_carriage, point_at_pass_time
@@ -52,6 +55,7 @@ class InspectionNode(StageNode):
         self.declare_parameter('size_limits_file', '')
         self.declare_parameter('limit_profiles', ['us_federal'])
         self.declare_parameter('alarm_margin_m', 0.05)
+        self.declare_parameter('sensor_y_m', 0.0)
         self.declare_parameter('frame_id', 'station')
         self.declare_parameter('status_period_s', 1.0)
         self.declare_parameter('drain_s', 1.0)
@@ -66,6 +70,7 @@ class InspectionNode(StageNode):
                 raise ValueError(f'alarm_margin_m must be within 0..1 m, got {self._margin_m!r}')
         except (CoreError, ValueError, TypeError) as error:
             raise ParameterValueError(str(error)) from error
+        self._sensor_y_m = float(param('sensor_y_m').value)
         self._frame_id = str(param('frame_id').value)
         self._drain_s = float(param('drain_s').value)
         if not 0 <= self._drain_s <= 10:
@@ -92,9 +97,8 @@ class InspectionNode(StageNode):
         started = time.perf_counter()
         try:
             model = model_of(msg)
-            # The station's sensors stand on the lane's right: the vehicle's near side is
-            # its right (-y) when it drives along +x.
-            measurement = inspect_carriage(model.points, self._config, near=-model.direction)
+            near = near_side(model.lateral_offset_m - self._sensor_y_m, model.direction)
+            measurement = inspect_carriage(model.points, self._config, near=near)
             corner = point_at_pass_time(
                 measurement.rear_corner, frame_stamps_ns=model.frame_stamps_ns,
                 frame_poses=model.frame_poses, pass_time_ns=model.pass_time_ns)

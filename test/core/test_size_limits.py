@@ -32,6 +32,7 @@ def test_the_shipped_profiles_hold_the_limits_of_fhwa_md() -> None:
     assert sorted(profiles) == ['california', 'china_gb1589_2016', 'eu', 'us_federal']
     assert profiles['us_federal'].width_m == 2.59
     assert profiles['us_federal'].height_m is None  # left to the states
+    assert profiles['us_federal'].length_m is None  # 48 ft is a floor states must allow
     assert profiles['california'].height_m == 4.27
     assert profiles['china_gb1589_2016'].length_m == 13.75
     assert profiles['eu'].length_m is None  # only whole-vehicle lengths are known

@@ -74,7 +74,8 @@ def test_a_wide_carriage_is_measured_and_raises_a_width_alarm(ros, graph_env,
     ros.create_subscription(DiagnosticArray, '/diagnostics', lambda msg: status.extend(
         s for s in msg.status if s.name == 'lidar_fhwa/inspection'), 10)
     pub = ros.create_publisher(VehicleModel, MODELS_TOPIC, VEHICLE_QOS)
-    node = start_node(graph_env, 'status_period_s:=0.2', 'frame_id:=station')
+    node = start_node(graph_env, 'status_period_s:=0.2', 'frame_id:=station',
+                      'sensor_y_m:=-3.5')
     try:
         assert spin_until(ros, lambda: pub.get_subscription_count() > 0, 30), 'no subscriber'
         for msg in (broken, car, good):
@@ -105,6 +106,35 @@ def test_a_wide_carriage_is_measured_and_raises_a_width_alarm(ros, graph_env,
     assert values['oversize_width'] == '1'  # over two profiles' limits: one vehicle
     assert 'track 5: no carriage measured' in out and 'track 6: malformed model' in out
     assert node.returncode == 0, out
+
+
+def test_a_roadside_model_gives_what_one_side_shows(ros, graph_env) -> None:
+    """A tractor and 53 ft van past a roadside VLP-32C: the length of its van, the width
+    unseen (NaN), the carriage flagged for review, and no length alarm (53 ft is legal)."""
+    from lidar_fhwa_msgs.msg import CarriageInspection, VehicleModel
+
+    from lidar_fhwa.core.reconstruction import reconstruct
+    from lidar_fhwa.nodes.base import CARRIAGE_TOPIC, MODELS_TOPIC, VEHICLE_QOS
+    from lidar_fhwa.sim.dataset import DatasetConfig, simulate_pass
+    from lidar_fhwa.sim.library import draw_class
+
+    sim = simulate_pass(DatasetConfig(), 0, 9002, 9)
+    truth = draw_class(9, np.random.default_rng([0, 9002])).carriage  # the pass's own draw
+    carriages: list = []
+    ros.create_subscription(CarriageInspection, CARRIAGE_TOPIC, carriages.append, VEHICLE_QOS)
+    pub = ros.create_publisher(VehicleModel, MODELS_TOPIC, VEHICLE_QOS)
+    node = start_node(graph_env)
+    try:
+        assert spin_until(ros, lambda: pub.get_subscription_count() > 0, 30), 'no subscriber'
+        pub.publish(_model_msg(reconstruct(_vehicle_pass(sim)), 8))
+        spin_until(ros, lambda: bool(carriages), 60)
+    finally:
+        os.killpg(node.pid, signal.SIGINT)
+        out, _ = node.communicate(timeout=30)
+    (result,) = carriages
+    assert result.length == pytest.approx(truth.length_m, abs=0.3), out
+    assert np.isnan(result.width) and result.needs_review, out
+    assert list(result.oversize) == [], out
 
 
 def _vehicle_pass(sim):  # noqa: ANN001, ANN202
