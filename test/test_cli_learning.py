@@ -120,3 +120,11 @@ def test_train_names_what_it_needs_to_learn_from(run_cli, tmp_path: Path, args: 
     assert done.returncode == 1
     assert message in done.stderr
     assert 'Traceback' not in done.stderr
+
+
+def test_train_object_type_without_samples_says_so(run_cli, tmp_path: Path) -> None:
+    done = run_cli('train-object-type', '-o', str(tmp_path / 'types.safetensors'),
+                   '--samples-per-type', '0')
+    assert done.returncode == 1
+    assert 'two types at least' in done.stdout + done.stderr
+    assert 'Traceback' not in done.stderr and not (tmp_path / 'types.safetensors').exists()

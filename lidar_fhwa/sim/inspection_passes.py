@@ -21,12 +21,13 @@ import numpy as np
 import numpy.typing as npt
 
 from ..core.reconstruction import ReconstructionConfig, VehicleModel, VehiclePass, reconstruct
+from ..core.station_calibration import BoxTarget
 from ..io.frame import Frame
-from .backgrounds import StationLayout, station_sensor_poses
+from .backgrounds import SensorPose, StationLayout, station_background, station_sensor_poses
 from .errors import SimConfigError, SimError
 from .frames import NOISE_LABEL, simulate_frame
 from .mesh import Mesh, box_mesh, merge_meshes, prism_mesh
-from .scene import RoadScene
+from .scene import RoadScene, StaticObject
 from .sensors import MountingPose, WeatherConfig, make_lidar
 from .vehicles import (
     Axle,
@@ -311,6 +312,31 @@ class InspectionPass:
         return position + self.vehicle.rotation() @ corner
 
 
+def station_mount(pose: SensorPose) -> MountingPose:
+    """A station sensor's pose as the simulator mounts it."""
+    return MountingPose(height_m=pose.z_m, roll_deg=pose.roll_deg, pitch_deg=pose.pitch_deg,
+                        yaw_deg=pose.yaw_deg, x_m=pose.x_m, y_m=pose.y_m)
+
+
+def calibration_sweeps(target: BoxTarget, *, sweeps: int = 10, seed: int = 0,
+                       layout: StationLayout | None = None) -> dict[str, list[Frame]]:
+    """Each station sensor's sweeps of a still calibration box on the lane, in the sensor's
+    own frame (``livox_upper``, ``livox_lower``), the station's background around it."""
+    box = box_mesh((-target.length_m / 2, -target.width_m / 2, 0.0),
+                   (target.length_m / 2, target.width_m / 2, target.height_m))
+    c, s = np.cos(np.radians(target.yaw_deg)), np.sin(np.radians(target.yaw_deg))
+    box = box.transformed(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]),
+                          (target.center_x_m, target.center_y_m, 0.0))
+    scene = RoadScene([*station_background(layout), StaticObject('box', box, 0.6)], [])
+    lidar, rng = make_lidar('HAP'), np.random.default_rng(seed)
+    return {name: [simulate_frame(lidar, station_mount(pose), scene, sweep_index=k,
+                                  sweep_start_s=0.1 * k,
+                                  stamp_ns=1_780_000_000_000_000_000 + k * 100_000_000,
+                                  rng=rng, frame_id=f'livox_{name}').frame
+                   for k in range(sweeps)]
+            for name, pose in station_sensor_poses(layout)._asdict().items()}
+
+
 def simulate_inspection_pass(shape: VehicleShape, options: PassOptions | None = None, *,
                              seed: int = 0, layout: StationLayout | None = None,
                              min_points: int = 50) -> InspectionPass:
@@ -333,11 +359,7 @@ def simulate_inspection_pass(shape: VehicleShape, options: PassOptions | None = 
                             max_range_m=8.0)
     sensors = []
     for name in opts.sensors:
-        pose = getattr(poses, name)
-        mount = MountingPose(height_m=pose.z_m, roll_deg=pose.roll_deg,
-                             pitch_deg=pose.pitch_deg, yaw_deg=pose.yaw_deg, x_m=pose.x_m,
-                             y_m=pose.y_m)
-        sensors.append((make_lidar('HAP', weather=weather), mount))
+        sensors.append((make_lidar('HAP', weather=weather), station_mount(getattr(poses, name))))
     reach = opts.view_half_length_m + shape.length_m / 2
     x0 = -opts.direction * reach
     vehicle = Vehicle(0, shape, opts.lane_y_m,

@@ -17,11 +17,8 @@ from lidar_fhwa.core.road_frame import Extrinsics
 from lidar_fhwa.core.station_calibration import BoxTarget, calibrate_sensor
 from lidar_fhwa.io import Frame
 from lidar_fhwa.io.bags import PointBagWriter
-from lidar_fhwa.sim.backgrounds import station_background, station_sensor_poses
-from lidar_fhwa.sim.frames import simulate_frame
-from lidar_fhwa.sim.mesh import box_mesh
-from lidar_fhwa.sim.scene import RoadScene, StaticObject
-from lidar_fhwa.sim.sensors import MountingPose, make_lidar
+from lidar_fhwa.sim.backgrounds import station_sensor_poses
+from lidar_fhwa.sim.inspection_passes import calibration_sweeps
 
 TARGET = BoxTarget(1.2, 1.0, 2.5, center_x_m=1.5)
 OFF = np.array([0.1, -0.1, 0.05, math.radians(1), math.radians(-1), math.radians(2)])
@@ -35,19 +32,7 @@ def _true(pose) -> np.ndarray:  # noqa: ANN001 (SensorPose)
 @pytest.fixture(scope='module')
 def sweeps() -> dict[str, list[Frame]]:
     """Ten sweeps of each station sensor of the box on the lane, sensor frame."""
-    box = StaticObject('box', box_mesh((0.9, -0.5, 0.0), (2.1, 0.5, 2.5)), 0.6)
-    scene = RoadScene([*station_background(), box], [])
-    lidar, rng = make_lidar('HAP'), np.random.default_rng(0)
-    out = {}
-    for name, pose in station_sensor_poses()._asdict().items():
-        mount = MountingPose(height_m=pose.z_m, roll_deg=pose.roll_deg,
-                             pitch_deg=pose.pitch_deg, yaw_deg=pose.yaw_deg, x_m=pose.x_m,
-                             y_m=pose.y_m)
-        out[name] = [simulate_frame(lidar, mount, scene, sweep_index=k, sweep_start_s=0.1 * k,
-                                    stamp_ns=1_780_000_000_000_000_000 + k * 100_000_000,
-                                    rng=rng, frame_id=f'livox_{name}').frame
-                     for k in range(10)]
-    return out
+    return calibration_sweeps(TARGET)
 
 
 def _xyz(frames: list[Frame]) -> np.ndarray:
@@ -99,3 +84,18 @@ def test_calibrate_station_prints_the_fitted_extrinsics_line(sweeps, graph_env,
     truth = np.concatenate([_true(poses.upper), _true(poses.lower)])
     assert np.abs(fitted - truth).max() < 0.01, done.stdout
     assert '/livox/upper: 10 sweeps' in done.stdout and 'residual: box' in done.stdout
+
+
+def test_calibrate_station_refuses_a_params_file_without_sources(graph_env,
+                                                                 tmp_path: Path) -> None:
+    import sys
+
+    params = tmp_path / 'empty.yaml'
+    params.write_text('/**: {ros__parameters: {frame_id: station}}\n')
+    done = subprocess.run(
+        [sys.executable, '-m', 'lidar_fhwa.cli', 'calibrate-station', str(tmp_path / 'nope'),
+         '--box', '1', '1', '2.5', '--params', str(params)],
+        env=graph_env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1
+    assert 'no station sources and extrinsics' in done.stdout + done.stderr
+    assert 'Traceback' not in done.stderr
