@@ -4,8 +4,10 @@
 
 Simulates `heavy_occlusion` (four lanes, 1100 veh/h a lane), learns the background from its
 first 5 s, then times `Segmenter.segment` + `Tracker.update` per frame (the cores of the
-`segmentation` and `tracking` nodes, no DDS) beside plain scikit-learn DBSCAN (eps 1.0 m,
-min_samples 5) on the same frame's foreground points. Prints median and 99th percentile.
+`segmentation` and `tracking` nodes, no DDS; as in the graph, each frame's background
+learning is frozen under the boxes of the tracks confirmed or lost in the frame before)
+beside plain scikit-learn DBSCAN (eps 1.0 m, min_samples 5) on the same frame's foreground
+points. Prints median and 99th percentile.
 Goal (issue 4): median <= 20 ms a frame, 5x headroom at 10 Hz.
 """
 
@@ -21,7 +23,7 @@ import numpy as np  # noqa: E402
 from sklearn.cluster import DBSCAN  # noqa: E402
 
 from lidar_fhwa.core.segmentation import Segmenter  # noqa: E402
-from lidar_fhwa.core.tracking import Tracker  # noqa: E402
+from lidar_fhwa.core.tracking import Tracker, TrackState  # noqa: E402
 from lidar_fhwa.sim.scenario import load_scenario  # noqa: E402
 from lidar_fhwa.sim.simulate import ScenarioRun  # noqa: E402
 
@@ -41,13 +43,14 @@ def main() -> None:
     run = ScenarioRun(load_scenario('heavy_occlusion'), seed=0, duration_s=args.seconds + 5.0)
     T = run.scenario.sensors[0].mount.T_road_sensor()
     segmenter, tracker = Segmenter(), Tracker()
-    ours, peer, sizes = [], [], []
+    ours, peer, sizes, live = [], [], [], []
     for index in range(run.frame_count):
         step = run.step(index)
         road = to_road(step.frames[0].frame.points, T)
         started = time.perf_counter()
-        result = segmenter.segment(step.stamp_ns, road, T_road_sensor=T)
-        tracker.update(step.stamp_ns, result.detections)
+        result = segmenter.segment(step.stamp_ns, road, T_road_sensor=T, live_boxes=live)
+        output = tracker.update(step.stamp_ns, result.detections)
+        live = [t.box for t in output.tracks if t.state in (TrackState.CONFIRMED, TrackState.LOST)]
         elapsed = time.perf_counter() - started
         if index < warmup:
             continue

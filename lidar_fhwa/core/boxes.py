@@ -132,8 +132,14 @@ def grid_cells(xy: FloatArray, cell_m: float
     keys -= keys.min(axis=0)
     # one int64 per cell: a 1-D unique is many times faster than unique(axis=0) on rows
     flat = keys[:, 0] * (int(keys[:, 1].max()) + 1) + keys[:, 1]
-    _, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
-    return inverse.reshape(-1).astype(np.int64), counts.astype(np.int64)
+    span = int(flat.max()) + 1
+    if span > 4 * len(flat):  # sparse: sort
+        _, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
+        return inverse.reshape(-1).astype(np.int64), counts.astype(np.int64)
+    # dense (one cluster): count into every cell of the span, the same cells in the same order
+    per_cell = np.bincount(flat, minlength=span)
+    occupied = per_cell > 0
+    return (np.cumsum(occupied) - 1)[flat], per_cell[occupied]
 
 
 def grid_reduce(xy: FloatArray, cell_m: float) -> FloatArray:
@@ -254,10 +260,11 @@ def _nearer_side(projection: FloatArray) -> FloatArray:
     whole point set, so the points of the visible side are measured against it and the empty
     far side never enters.
     """
-    to_max = projection.max(axis=1, keepdims=True) - projection
-    to_min = projection - projection.min(axis=1, keepdims=True)
-    use_max = np.sum(to_max**2, axis=1) < np.sum(to_min**2, axis=1)
-    return np.where(use_max[:, None], to_max, to_min)
+    high, low = projection.max(axis=1), projection.min(axis=1)
+    # sum (high - p)^2 < sum (p - low)^2  <=>  (high - low) (high + low - 2 mean p) < 0:
+    # the points hug the side their mean lies nearer to (one sum instead of two of squares)
+    use_max = (high > low) & (projection.mean(axis=1) > (high + low) / 2)
+    return np.abs(projection - np.where(use_max, high, low)[:, None])
 
 
 def l_shape_scores(xy: FloatArray, angles_rad: FloatArray, *, criterion: str = 'closeness',
@@ -276,7 +283,9 @@ def l_shape_scores(xy: FloatArray, angles_rad: FloatArray, *, criterion: str = '
         return -(np.ptp(along, axis=1) * np.ptp(across, axis=1))
     d1, d2 = _nearer_side(along), _nearer_side(across)
     if criterion == 'closeness':
-        return np.sum(1.0 / np.maximum(np.minimum(d1, d2), min_distance_m), axis=1)
+        nearest = np.minimum(d1, d2, out=d1)  # in place: these are (K, N)
+        return np.sum(np.reciprocal(np.maximum(nearest, min_distance_m, out=nearest),
+                                    out=nearest), axis=1)
     if criterion == 'variance':
         on_1 = d1 < d2
         return -(_masked_variance(d1, on_1) + _masked_variance(d2, ~on_1))
@@ -345,9 +354,11 @@ def extend_from_visible_sides(box: OrientedBox, *, min_length_m: float = 0.0,
                        heading_rad=box.heading_rad, z_min_m=box.z_min_m, z_max_m=box.z_max_m)
 
 
-def fit_box(points: npt.ArrayLike | npt.NDArray[np.void], config: BoxFitConfig | None = None,
-            *, heading_hint_rad: float | None = None) -> OrientedBox:
-    """The box of one cluster (road frame) by ``config``.
+def outline_box(points: npt.ArrayLike | npt.NDArray[np.void],
+                config: BoxFitConfig | None = None, *,
+                heading_hint_rad: float | None = None) -> OrientedBox:
+    """The box of one cluster's points (road frame) by ``config``, before it is grown to
+    the least size: what the obstacle filter measures.
 
     Args:
         points: ``POINT_DTYPE`` array or (N, 2) / (N, 3) road x, y[, z] [m]; N >= 1.
@@ -361,14 +372,25 @@ def fit_box(points: npt.ArrayLike | npt.NDArray[np.void], config: BoxFitConfig |
     """
     config = config or BoxFitConfig()
     if heading_hint_rad is not None:
-        box = box_along_heading(points, heading_hint_rad)
-    elif config.method == 'min_area':
-        box = min_area_box(points)
-    else:
-        box = l_shape_box(points, criterion=config.criterion,
-                          angle_step_deg=config.angle_step_deg,
-                          refine_step_deg=config.refine_step_deg,
-                          min_distance_m=config.closeness_min_distance_m, cell_m=config.cell_m)
+        return box_along_heading(points, heading_hint_rad)
+    if config.method == 'min_area':
+        return min_area_box(points)
+    return l_shape_box(points, criterion=config.criterion, angle_step_deg=config.angle_step_deg,
+                       refine_step_deg=config.refine_step_deg,
+                       min_distance_m=config.closeness_min_distance_m, cell_m=config.cell_m)
+
+
+def grown_to_least_size(box: OrientedBox, config: BoxFitConfig) -> OrientedBox:
+    """``box`` grown to ``config``'s least length and width, away from the sensor."""
     return extend_from_visible_sides(box, min_length_m=config.min_length_m,
                                      min_width_m=config.min_width_m,
                                      sensor_xy_m=config.sensor_xy_m)
+
+
+def fit_box(points: npt.ArrayLike | npt.NDArray[np.void], config: BoxFitConfig | None = None,
+            *, heading_hint_rad: float | None = None) -> OrientedBox:
+    """The box of one cluster (road frame) by ``config``: :func:`outline_box`, then
+    :func:`grown_to_least_size`. Arguments and errors as for :func:`outline_box`."""
+    config = config or BoxFitConfig()
+    return grown_to_least_size(outline_box(points, config, heading_hint_rad=heading_hint_rad),
+                               config)

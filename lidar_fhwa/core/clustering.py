@@ -55,7 +55,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from .boxes import as_xyz, grid_cells, min_area_box
+from .boxes import BoxFitConfig, as_xyz, grid_cells, outline_box
+from .objects import OrientedBox
 from .errors import ConfigError
 
 FloatArray = npt.NDArray[np.float64]
@@ -70,7 +71,8 @@ OPTICS_EXTRACTIONS = ('outermost', 'leaves')
 class ClusterSize(NamedTuple):
     """What the obstacle filter measures of a cluster.
 
-    point_count: its points; length_m, width_m: of its minimum-area rectangle in top view,
+    point_count: its points; length_m, width_m: of its outline box in top view (the box
+    the object is fitted with, before it is grown to the least size: ``outline_box``),
     length >= width [m]; height_m: its highest point above the ground [m]; area_m2: top-view
     area of that rectangle.
     """
@@ -82,9 +84,8 @@ class ClusterSize(NamedTuple):
     area_m2: float
 
 
-def measure_cluster(xyz: FloatArray) -> ClusterSize:
-    """:class:`ClusterSize` of (N, 3) road-frame points, N >= 1."""
-    box = min_area_box(xyz)
+def measure_cluster(xyz: FloatArray, box: OrientedBox) -> ClusterSize:
+    """:class:`ClusterSize` of (N, 3) road-frame points, N >= 1, and their outline box."""
     return ClusterSize(len(xyz), box.length_m, box.width_m, float(xyz[:, 2].max()),
                        box.area_m2)
 
@@ -300,12 +301,14 @@ class ClusterResult:
         clusters: (M_k,) point indices of each object that passed the filter, largest first.
         rejected: The clusters the filter turned down, with the reason.
         noise: Points in no cluster (DBSCAN noise).
+        outlines: The outline box of each of ``clusters`` (``outline_box``), in their order.
 
     """
 
     clusters: tuple[IntArray, ...]
     rejected: tuple[Rejected, ...]
     noise: IntArray
+    outlines: tuple[OrientedBox, ...] = ()
 
 
 # --- the clustering methods -------------------------------------------------------------------
@@ -351,13 +354,14 @@ def ellipse_pairs(xy: FloatArray, along_m: FloatArray, across_m: float
         found = cKDTree(xy[wide]).sparse_distance_matrix(
             tree, max_distance=float(along_m[wide].max()), output_type='ndarray')
         a, b = wide[found['i']], found['j'].astype(np.int64)
-        dx, dy = (xy[a] - xy[b]).T
-        beyond_circle = found['v'] > across_m
-        inside = (dx / along_m[a]) ** 2 + (dy / across_m) ** 2 <= 1.0
+        # the cheap tests first, so the ellipse test runs on fewer pairs
         owner = (along_m[a] > along_m[b]) | ((along_m[a] == along_m[b]) & (a < b))
-        keep = beyond_circle & inside & owner
-        a_parts.append(a[keep])
-        b_parts.append(b[keep])
+        candidate = owner & (found['v'] > across_m)
+        a, b = a[candidate], b[candidate]
+        dx, dy = xy[a, 0] - xy[b, 0], xy[a, 1] - xy[b, 1]
+        inside = (dx / along_m[a]) ** 2 + (dy / across_m) ** 2 <= 1.0
+        a_parts.append(a[inside])
+        b_parts.append(b[inside])
     return np.concatenate(a_parts), np.concatenate(b_parts)
 
 
@@ -472,24 +476,27 @@ def split_at_gaps(values: npt.NDArray[np.float64], indices: IntArray, max_extent
 
 
 def cluster_points(points: npt.ArrayLike | npt.NDArray[np.void],
-                   config: ClusteringConfig | None = None) -> ClusterResult:
+                   config: ClusteringConfig | None = None,
+                   boxes: BoxFitConfig | None = None) -> ClusterResult:
     """Cluster a frame's foreground points and filter the clusters.
 
     Args:
         points: Road-frame foreground points: ``POINT_DTYPE`` or (N, 3) x, y, z [m].
         config: Method, parameters and obstacle filter; default :class:`ClusteringConfig()`.
+        boxes: How each cluster's outline box is fitted (the filter measures it, and the
+            objects keep it: one fit a cluster); default :class:`BoxFitConfig()`.
 
     Raises:
         CoreError: On a wrong shape or non-finite coordinates.
 
     """
-    config = config or ClusteringConfig()
+    config, boxes = config or ClusteringConfig(), boxes or BoxFitConfig()
     xyz = as_xyz(points)
     labels = cluster_labels(xyz[:, :2], config)
     order = np.argsort(labels, kind='stable')
     ids, starts = np.unique(labels[order], return_index=True)
     groups = np.split(order, starts[1:]) if len(order) else []
-    clusters: list[IntArray] = []
+    clusters: list[tuple[IntArray, OrientedBox]] = []
     rejected: list[Rejected] = []
     noise = np.zeros(0, dtype=np.int64)
     for label, group in zip(ids, groups, strict=True):
@@ -501,11 +508,13 @@ def cluster_points(points: npt.ArrayLike | npt.NDArray[np.void],
                   for lane in split_at_gaps(xyz[:, 1], queue, config.lane_split_width_m,
                                             config.lane_split_min_gap_m)]
         for indices in pieces:
-            size = measure_cluster(xyz[indices])
+            outline = outline_box(xyz[indices], boxes)
+            size = measure_cluster(xyz[indices], outline)
             reason = config.obstacle_filter.rejection(size)
             if reason is None:
-                clusters.append(indices)
+                clusters.append((indices, outline))
             else:
                 rejected.append(Rejected(indices, reason, size))
-    clusters.sort(key=len, reverse=True)
-    return ClusterResult(tuple(clusters), tuple(rejected), noise)
+    clusters.sort(key=lambda cluster: len(cluster[0]), reverse=True)
+    return ClusterResult(tuple(c for c, _ in clusters), tuple(rejected), noise,
+                         tuple(b for _, b in clusters))

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -64,6 +65,13 @@ class OrientedBox:
         signs = ((1, 1), (-1, 1), (-1, -1), (1, -1))
         return np.array([self.center + a * half_l * along + b * half_w * across
                          for a, b in signs])
+
+    @cached_property
+    def xy_bounds(self) -> tuple[float, float, float, float]:
+        """x min, x max, y min, y max of the corners [m]: kept, as tracking asks it often."""
+        corners = self.corners()
+        return (float(corners[:, 0].min()), float(corners[:, 0].max()),
+                float(corners[:, 1].min()), float(corners[:, 1].max()))
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ background, so a vehicle standing in a queue stays foreground.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -15,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .background import BackgroundConfig, BackgroundModel
-from .boxes import BoxFitConfig, fit_box
+from .boxes import BoxFitConfig, grown_to_least_size
 from .clustering import ClusteringConfig, Rejected, cluster_points
 from .errors import ConfigError
 from .objects import Detection, OrientedBox
@@ -79,12 +80,25 @@ def inside_boxes(xy: npt.NDArray[np.float64], boxes: Sequence[OrientedBox],
                  margin_m: float) -> npt.NDArray[np.bool_]:
     """(N,) True for points whose road x-y lies in any box grown by ``margin_m``."""
     inside = np.zeros(len(xy), dtype=bool)
+    if not boxes or not len(xy):
+        return inside
+    # Each box tests only the points of the 1 m road-x bins it reaches (a bin to spare
+    # either side): a busy frame has 30 boxes over 30,000 points. Bins fit int16, which
+    # numpy sorts by radix.
+    bins = np.clip(np.floor(xy[:, 0]), -32000, 32000).astype(np.int16)
+    order = np.argsort(bins, kind='stable')
+    sorted_bins = bins[order]
     for box in boxes:
         c, s = np.cos(box.heading_rad), np.sin(box.heading_rad)
-        d = xy - box.center
+        reach = abs(c) * box.length_m / 2 + abs(s) * box.width_m / 2 + margin_m
+        low = min(max(math.floor(box.center_x_m - reach) - 1, -32001), 32001)
+        high = min(max(math.floor(box.center_x_m + reach) + 1, -32001), 32001)
+        near = order[np.searchsorted(sorted_bins, low, side='left'):
+                     np.searchsorted(sorted_bins, high, side='right')]
+        d = xy[near] - box.center
         along, across = d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c
-        inside |= ((np.abs(along) <= box.length_m / 2 + margin_m)
-                   & (np.abs(across) <= box.width_m / 2 + margin_m))
+        inside[near[(np.abs(along) <= box.length_m / 2 + margin_m)
+                    & (np.abs(across) <= box.width_m / 2 + margin_m)]] = True
     return inside
 
 
@@ -128,9 +142,9 @@ class Segmenter:
         selected = np.flatnonzero(foreground)
         if warming_up:
             return Segmentation((), int(selected.size), (), warming_up=True)
-        result = cluster_points(xyz[selected], self.config.clustering)
+        result = cluster_points(xyz[selected], self.config.clustering, self.config.boxes)
         detections = tuple(
-            Detection(stamp_ns, fit_box(xyz[selected[idx]], self.config.boxes),
+            Detection(stamp_ns, grown_to_least_size(outline, self.config.boxes),
                       points[selected[idx]])
-            for idx in result.clusters)
+            for idx, outline in zip(result.clusters, result.outlines, strict=True))
         return Segmentation(detections, int(selected.size), result.rejected)

@@ -398,9 +398,25 @@ class _Extent:
 
 
 def _extent(detections: Sequence[Detection]) -> _Extent:
-    corners = np.concatenate([d.box.corners() for d in detections])
-    return _Extent(float(corners[:, 0].min()), float(corners[:, 0].max()),
-                   float(corners[:, 1].min()), float(corners[:, 1].max()))
+    bounds = [d.box.xy_bounds for d in detections]
+    return _Extent(min(b[0] for b in bounds), max(b[1] for b in bounds),
+                   min(b[2] for b in bounds), max(b[3] for b in bounds))
+
+
+def _same_lane_pairs(boxes: Sequence[_Extent], sensor_y: float, across_m: float,
+                     ) -> npt.NDArray[np.bool_]:
+    """(N, N) :meth:`_Extent.same_lane` of every pair of ``boxes``, as arrays."""
+    lo = np.array([b.y_lo for b in boxes])
+    hi = np.array([b.y_hi for b in boxes])
+    near = np.where(np.abs(lo - sensor_y) <= np.abs(hi - sensor_y), lo, hi)
+    overlap = np.minimum(hi[:, None], hi[None, :]) - np.maximum(lo[:, None], lo[None, :])
+    width = hi - lo
+    return ((np.abs(near[:, None] - near[None, :]) <= across_m)
+            | (overlap >= np.minimum(width[:, None], width[None, :]) / 2))
+
+
+def _as_row(extent: _Extent) -> tuple[float, float, float, float]:
+    return extent.lo, extent.hi, extent.y_lo, extent.y_hi
 
 
 def _deskewed(detection: Detection, vx_mps: float) -> _Extent:
@@ -522,6 +538,13 @@ class _Match:
     hidden: tuple[bool, bool]
 
 
+def _outer_gates(config: TrackerConfig) -> tuple[float, float]:
+    """Along and across [m]: a detection farther from a track's box than this is outside
+    the largest gates, not that track (most pairs of a busy frame)."""
+    return (max(config.max_gate_along_m, config.gate_along_m) + config.inside_margin_m,
+            max(config.max_gate_across_m, config.gate_across_m) + config.inside_margin_m)
+
+
 class _Track:
     """A live track: a filter over the centre of the full box, its size, and its hits.
 
@@ -562,7 +585,7 @@ class _Track:
 
     def box_extent(self) -> _Extent:
         """The predicted full box."""
-        x, y = self.position
+        x, y = float(self.kf.x[0, 0]), float(self.kf.x[1, 0])  # floats: called per pair
         return _Extent(x - self.length_m / 2, x + self.length_m / 2,
                        y - self.width_m / 2, y + self.width_m / 2)
 
@@ -572,11 +595,13 @@ class _Track:
         if dt == 0:
             return
         F = np.eye(4)
-        F[:2, 2:] = dt * np.eye(2)
-        G = np.diag([self.config.accel_sigma_along_mps2 ** 2,
-                     self.config.accel_sigma_across_mps2 ** 2])
-        self.kf.predict(F=F, Q=np.block([[dt ** 4 / 4 * G, dt ** 3 / 2 * G],
-                                         [dt ** 3 / 2 * G, dt ** 2 * G]]))
+        F[0, 2] = F[1, 3] = dt
+        along, across = self.config.accel_sigma_along_mps2 ** 2, self.config.accel_sigma_across_mps2 ** 2
+        Q = np.zeros((4, 4))
+        for k, g in ((0, along), (1, across)):  # Q = [[dt^4/4, dt^3/2], [dt^3/2, dt^2]] x G
+            Q[k, k], Q[k + 2, k + 2] = dt ** 4 / 4 * g, dt ** 2 * g
+            Q[k, k + 2] = Q[k + 2, k] = dt ** 3 / 2 * g
+        self.kf.predict(F=F, Q=Q)
         self.time_ns = time_ns
 
     def anchor(self, extent: _Extent, hidden: tuple[bool, bool]) -> tuple[int, float]:
@@ -606,9 +631,7 @@ class _Track:
         """Gate and cost a group of detections (their extent, and which of its ends border
         a nearer object's shadow) against the prediction; None outside."""
         config, box = self.config, self.box_extent()
-        # Far outside the largest gates: not this track (most pairs of a busy frame).
-        along = max(config.max_gate_along_m, config.gate_along_m) + config.inside_margin_m
-        across = max(config.max_gate_across_m, config.gate_across_m) + config.inside_margin_m
+        along, across = _outer_gates(config)
         if (extent.gap(box) > along or extent.y_lo - box.y_hi > across
                 or box.y_lo - extent.y_hi > across):
             return None
@@ -811,14 +834,21 @@ class _KnownPositions:
         return self.times_s.size >= 2 and float(np.ptp(self.times_s)) > 0
 
     def at(self, t_s: float) -> float:
+        return float(self.at_times(np.array([t_s]))[0])
+
+    def at_times(self, t_s: FloatArray) -> FloatArray:
+        """(M,) the coordinate at each of ``t_s`` (one line fit per side, not per time)."""
         t, x, k = self.times_s, self.x_m, self.fit_frames
-        if t[0] <= t_s <= t[-1]:
-            return float(np.interp(t_s, t, x))
-        near = slice(0, k) if t_s < t[0] else slice(-k, None)
-        if np.ptp(t[near]) <= 0:
-            return float(x[near][0])
-        slope, intercept = np.polyfit(t[near], x[near], 1)
-        return float(slope * t_s + intercept)
+        out = np.interp(t_s, t, x)
+        for outside, near in ((t_s < t[0], slice(0, k)), (t_s > t[-1], slice(-k, None))):
+            if not outside.any():
+                continue
+            if np.ptp(t[near]) <= 0:
+                out[outside] = x[near][0]
+            else:
+                slope, intercept = np.polyfit(t[near], x[near], 1)
+                out[outside] = slope * t_s[outside] + intercept
+        return out
 
 
 def _centres(track: _Track) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool_]]:
@@ -837,6 +867,7 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool
     # which end every other frame showed (the live choice had only the frames before).
     reference = _KnownPositions(times[complete], np.array(
         [(h.extent.lo + h.extent.hi) / 2 for h in hits])[complete], config.end_fit_frames)
+    reference_x = reference.at_times(times) if reference.known else None
     real_end = np.zeros(len(hits), dtype=bool)
     for i, hit in enumerate(hits):
         # Each frame's centre from its anchor end, now that the whole length is known.
@@ -844,8 +875,8 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool
         ends = {LOW: e.lo + length / 2, HIGH: e.hi - length / 2}
         if complete[i]:
             anchor = BOTH
-        elif reference.known:
-            x = reference.at(float(times[i]))
+        elif reference_x is not None:
+            x = float(reference_x[i])
             anchor = min((LOW, HIGH), key=lambda edge: abs(ends[edge] - x))
         elif anchor == BOTH:  # whole against a length that has grown since
             seen = [edge for edge, h in zip((LOW, HIGH), hit.hidden, strict=True) if not h]
@@ -862,7 +893,7 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool
             known = _KnownPositions(times[measured], centres[measured, axis],
                                     config.end_fit_frames)
             centres[~measured, axis] = (
-                [known.at(float(t)) for t in times[~measured]] if known.known
+                known.at_times(times[~measured]) if known.known
                 else centres[measured, axis][0])
     motion = np.array([h.measured_x for h in hits])
     if (motion & real_end).sum() >= 3:
@@ -928,6 +959,7 @@ class Tracker:
         self.fragments_dropped = 0
         self._recent: list[VehicleTrack] = []
         self._group_views: dict[tuple[int, ...], tuple[_Extent, tuple[bool, bool]]] = {}
+        self._host_centres: dict[int, FloatArray] = {}
 
     def update(self, stamp_ns: int, detections: Sequence[Detection]) -> TrackerOutput:
         """Track one frame's detections (road frame), all stamped ``stamp_ns``.
@@ -944,7 +976,8 @@ class Tracker:
         for track in self._tracks + self._lost:
             track.predict_to(stamp_ns + track.offset_ns)
         # 2. Cut detections that span several confirmed tracks (a queue joined as one).
-        dets = [piece for det in dets for piece in self._split_by_tracks(det)]
+        confirmed = [t.box_extent() for t in self._tracks if t.confirmed]
+        dets = [piece for det in dets for piece in self._split_by_tracks(det, confirmed)]
         self._group_views = {}
         shadows = _Shadows(dets, self.config.sensor_xy_m)
         # 3. Join the pieces that lie inside one track's predicted box (cab and trailer).
@@ -1023,17 +1056,17 @@ class Tracker:
         (x_lo, x_hi), (y_lo, y_hi) = self.config.roi_x_m, self.config.roi_y_m
         return bool(x_lo <= xy[0] <= x_hi and y_lo <= xy[1] <= y_hi)
 
-    def _split_by_tracks(self, det: Detection) -> list[Detection]:
-        """``det`` cut between the predicted boxes of the confirmed tracks that it covers
-        at least half of (nose to tail in one lane, or side by side in two: at range the
-        clustering joins a far lane's roofs to the near lane's vehicles), each point to
+    def _split_by_tracks(self, det: Detection, boxes: Sequence[_Extent]) -> list[Detection]:
+        """``det`` cut between the predicted ``boxes`` of the confirmed tracks that it
+        covers at least half of (nose to tail in one lane, or side by side in two: at range
+        the clustering joins a far lane's roofs to the near lane's vehicles), each point to
         the nearest box; itself if it covers fewer than two apart."""
         e = _extent([det])
 
         def overlap(lo: float, hi: float, box_lo: float, box_hi: float) -> float:
             return min(hi, box_hi) - max(lo, box_lo)
 
-        covered = [box for box in (t.box_extent() for t in self._tracks if t.confirmed)
+        covered = [box for box in boxes
                    if overlap(e.lo, e.hi, box.lo, box.hi) >= box.length / 2
                    and overlap(e.y_lo, e.y_hi, box.y_lo, box.y_hi) >= box.width / 2]
         if len(covered) < 2 or any(
@@ -1054,16 +1087,14 @@ class Tracker:
         config, sensor_y = self.config, self.config.sensor_xy_m[1]
         owned: dict[int, list[int]] = {}
         singles: Groups = []
+        boxes = [track.box_extent() for track in self._tracks]
+        box_lo = np.array([box.lo for box in boxes]) - config.inside_margin_m
+        box_hi = np.array([box.hi for box in boxes]) + config.inside_margin_m
         for j, det in enumerate(dets):
             e = _extent([det])
-            owners = []
-            for i, track in enumerate(self._tracks):
-                box = track.box_extent()
-                overlap = (min(e.hi, box.hi + config.inside_margin_m)
-                           - max(e.lo, box.lo - config.inside_margin_m))
-                if (overlap >= e.length / 2
-                        and e.same_lane(box, sensor_y, config.merge_across_m)):
-                    owners.append(i)
+            overlap = np.minimum(e.hi, box_hi) - np.maximum(e.lo, box_lo)
+            owners = [i for i in np.flatnonzero(overlap >= e.length / 2).tolist()
+                      if e.same_lane(boxes[i], sensor_y, config.merge_across_m)]
             if len(owners) == 1:
                 owned.setdefault(owners[0], []).append(j)
             else:
@@ -1087,11 +1118,18 @@ class Tracker:
             return
         pairs: dict[tuple[int, int], _Match] = {}
         cost = np.full((len(tier), len(free)), 1e9)
-        for r, i in enumerate(tier):
-            for c, group in enumerate(free):
-                match = self._match(self._tracks[i], dets, shadows, group)
-                if match is not None:
-                    pairs[r, c], cost[r, c] = match, match.cost
+        # The outer gates of every pair at once, as arrays; the full gate only where they pass.
+        boxes = np.array([_as_row(self._tracks[i].box_extent()) for i in tier])
+        extents = np.array([_as_row(_extent([dets[j] for j in group])) for group in free])
+        along, across = _outer_gates(self.config)
+        gap = np.maximum(extents[None, :, 0] - boxes[:, None, 1],
+                         boxes[:, None, 0] - extents[None, :, 1])
+        near = ((gap <= along) & (extents[None, :, 2] - boxes[:, None, 3] <= across)
+                & (boxes[:, None, 2] - extents[None, :, 3] <= across))
+        for r, c in zip(*(index.tolist() for index in np.nonzero(near)), strict=True):
+            match = self._match(self._tracks[tier[r]], dets, shadows, free[c])
+            if match is not None:
+                pairs[r, c], cost[r, c] = match, match.cost
         for r, c in zip(*linear_sum_assignment(cost), strict=True):
             if (r, c) in pairs:
                 matches[tier[r]] = (list(free[c]), pairs[r, c])
@@ -1179,11 +1217,20 @@ class Tracker:
         tracks = [t for t in self._tracks if t.track_id in matched or t.confirmed]
         together: dict[tuple[int, int], _Together] = {}
         merged: set[int] = set()
+        boxes = [t.box_extent() for t in tracks]
+        lanes = _same_lane_pairs(boxes, config.sensor_xy_m[1], config.merge_across_m)
         for n, a in enumerate(tracks):
-            for b in tracks[n + 1:]:
-                ea, eb = a.box_extent(), b.box_extent()
-                if not (ea.same_lane(eb, config.sensor_xy_m[1], config.merge_across_m)
-                        and (a.track_id in matched or b.track_id in matched)):
+            for m in range(n + 1, len(tracks)):
+                b = tracks[m]
+                if not (a.track_id in matched or b.track_id in matched):
+                    continue
+                if merged:  # a track absorbed another and grew: its box from scratch
+                    ea, eb = a.box_extent(), b.box_extent()
+                    if not ea.same_lane(eb, config.sensor_xy_m[1], config.merge_across_m):
+                        continue
+                elif lanes[n, m]:
+                    ea, eb = boxes[n], boxes[m]
+                else:
                     continue
                 gap = ea.gap(eb)
                 speed_tolerance = config.merge_speed_tolerance_mps + config.gate_sigmas * (
@@ -1234,6 +1281,7 @@ class Tracker:
         lost: list[_Track] = []
         snapshots: list[TrackSnapshot] = []
         finished: list[VehicleTrack] = []
+        self._host_centres = {}
         for track in self._lost:
             track.age += 1
             track.missed += 1
@@ -1290,19 +1338,25 @@ class Tracker:
         for host in hosts:
             if isinstance(host, _Track):
                 host_ns = np.array([h.measured_ns for h in host.hits], dtype=np.int64)
-                centres = _centres(host)[1]
             else:
-                host_ns, centres = host.measured_ns, host.centres_m
+                host_ns = host.measured_ns
             if times[0] > host_ns[-1] + window_ns or times[-1] < host_ns[0] - window_ns:
                 continue
+            if isinstance(host, _Track):
+                # Hosts do not change while tracks age: their centres are placed once.
+                if host.track_id not in self._host_centres:
+                    self._host_centres[host.track_id] = _centres(host)[1]
+                centres = self._host_centres[host.track_id]
+            else:
+                centres = host.centres_m
             t_s = (host_ns - host_ns[0]) * 1e-9
             along = _KnownPositions(t_s, centres[:, 0], config.end_fit_frames)
             half_length = host.length_m / 2 + config.edge_tolerance_m
+            at_s = (times - host_ns[0]) * 1e-9
+            xs = along.at_times(at_s) if along.known else np.full(len(at_s), centres[0, 0])
+            ys = np.interp(at_s, t_s, centres[:, 1])
             inside = 0
-            for hit in track.hits:
-                at_s = (hit.measured_ns - host_ns[0]) * 1e-9
-                x = along.at(at_s) if along.known else float(centres[0, 0])
-                y = float(np.interp(at_s, t_s, centres[:, 1]))
+            for hit, x, y in zip(track.hits, xs.tolist(), ys.tolist(), strict=True):
                 box = _Extent(x - host.length_m / 2, x + host.length_m / 2,
                               y - host.width_m / 2, y + host.width_m / 2)
                 e = hit.extent
@@ -1311,6 +1365,7 @@ class Tracker:
             if inside >= config.piece_share * len(track.hits):
                 if isinstance(host, _Track):
                     host.absorb(track, span=False)
+                    self._host_centres.pop(host.track_id, None)  # it has more hits now
                 else:
                     self.fragments_dropped += 1
                 return True
