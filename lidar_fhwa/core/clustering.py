@@ -74,7 +74,8 @@ class ClusterSize(NamedTuple):
     point_count: its points; length_m, width_m: of its outline box in top view (the box
     the object is fitted with, before it is grown to the least size: ``outline_box``),
     length >= width [m]; height_m: its highest point above the ground [m]; area_m2: top-view
-    area of that rectangle.
+    area of that rectangle. Length, width and area are NaN for a cluster with too few points
+    or too low to be an object: it is not boxed.
     """
 
     point_count: int
@@ -84,8 +85,11 @@ class ClusterSize(NamedTuple):
     area_m2: float
 
 
-def measure_cluster(xyz: FloatArray, box: OrientedBox) -> ClusterSize:
-    """:class:`ClusterSize` of (N, 3) road-frame points, N >= 1, and their outline box."""
+def measure_cluster(xyz: FloatArray, box: OrientedBox | None) -> ClusterSize:
+    """:class:`ClusterSize` of (N, 3) road-frame points, N >= 1, and their outline box
+    (None: not boxed)."""
+    if box is None:
+        return ClusterSize(len(xyz), math.nan, math.nan, float(xyz[:, 2].max()), math.nan)
     return ClusterSize(len(xyz), box.length_m, box.width_m, float(xyz[:, 2].max()),
                        box.area_m2)
 
@@ -147,12 +151,14 @@ class ObstacleFilter:
                   ('area_m2', size.area_m2, self.min_area_m2, self.max_area_m2, ' m^2'))
         broken: list[str] = []
         for name, value, low, high, unit in checks:
+            if math.isnan(value):  # not boxed
+                continue
             if value < low:
                 broken.append(f'{name} {value:.4g}{unit} < min {low:.4g}{unit}')
             elif value > high:
                 broken.append(f'{name} {value:.4g}{unit} > max {high:.4g}{unit}')
         ratio = size.height_m / max(size.length_m, 1e-3)
-        if ratio > self.max_height_to_length:
+        if not math.isnan(size.length_m) and ratio > self.max_height_to_length:
             broken.append(f'height_to_length {ratio:.3g} > max {self.max_height_to_length:.3g} '
                           f'(pole-like: {size.height_m:.2f} m tall on {size.length_m:.2f} m)')
         return '; '.join(broken) or None
@@ -508,9 +514,12 @@ def cluster_points(points: npt.ArrayLike | npt.NDArray[np.void],
                   for lane in split_at_gaps(xyz[:, 1], queue, config.lane_split_width_m,
                                             config.lane_split_min_gap_m)]
         for indices in pieces:
-            outline = outline_box(xyz[indices], boxes)
-            size = measure_cluster(xyz[indices], outline)
-            reason = config.obstacle_filter.rejection(size)
+            piece, limits = xyz[indices], config.obstacle_filter
+            # Too few points or too low for an object, whatever its outline: no box fit.
+            boxed = len(piece) >= limits.min_points and piece[:, 2].max() >= limits.min_height_m
+            outline = outline_box(piece, boxes) if boxed else None
+            size = measure_cluster(piece, outline)
+            reason = limits.rejection(size)
             if reason is None:
                 clusters.append((indices, outline))
             else:

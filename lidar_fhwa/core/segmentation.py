@@ -83,22 +83,24 @@ def inside_boxes(xy: npt.NDArray[np.float64], boxes: Sequence[OrientedBox],
     if not boxes or not len(xy):
         return inside
     # Each box tests only the points of the 1 m road-x bins it reaches (a bin to spare
-    # either side): a busy frame has 30 boxes over 30,000 points. Bins fit int16, which
-    # numpy sorts by radix.
+    # either side), a slice of the points sorted by bin: a busy frame has 30 boxes over
+    # 30,000 points. Bins fit int16, which numpy sorts by radix.
     bins = np.clip(np.floor(xy[:, 0]), -32000, 32000).astype(np.int16)
     order = np.argsort(bins, kind='stable')
-    sorted_bins = bins[order]
+    sorted_bins, x, y = bins[order], xy[order, 0], xy[order, 1]
+    in_order = np.zeros(len(xy), dtype=bool)
     for box in boxes:
         c, s = np.cos(box.heading_rad), np.sin(box.heading_rad)
         reach = abs(c) * box.length_m / 2 + abs(s) * box.width_m / 2 + margin_m
         low = min(max(math.floor(box.center_x_m - reach) - 1, -32001), 32001)
         high = min(max(math.floor(box.center_x_m + reach) + 1, -32001), 32001)
-        near = order[np.searchsorted(sorted_bins, low, side='left'):
-                     np.searchsorted(sorted_bins, high, side='right')]
-        d = xy[near] - box.center
-        along, across = d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c
-        inside[near[(np.abs(along) <= box.length_m / 2 + margin_m)
-                    & (np.abs(across) <= box.width_m / 2 + margin_m)]] = True
+        near = slice(np.searchsorted(sorted_bins, low, side='left'),
+                     np.searchsorted(sorted_bins, high, side='right'))
+        dx, dy = x[near] - box.center_x_m, y[near] - box.center_y_m
+        along, across = dx * c + dy * s, -dx * s + dy * c
+        in_order[near] |= ((np.abs(along) <= box.length_m / 2 + margin_m)
+                           & (np.abs(across) <= box.width_m / 2 + margin_m))
+    inside[order] = in_order
     return inside
 
 

@@ -480,21 +480,19 @@ class _Shadows:
     def __init__(self, detections: Sequence[Detection], sensor_xy_m: tuple[float, float],
                  ) -> None:
         self.sensor = np.asarray(sensor_xy_m, dtype=np.float64)
-        corners = [d.box.corners() - self.sensor for d in detections]
-        self.bearings = [np.arctan2(c[:, 1], c[:, 0]) for c in corners]
-        self.ranges = [float(np.hypot(c[:, 0], c[:, 1]).min()) for c in corners]
+        corners = np.array([d.box.corners() - self.sensor for d in detections]).reshape(-1, 4, 2)
+        self.bearings = np.arctan2(corners[..., 1], corners[..., 0])  # (K, 4)
+        self.ranges = np.hypot(corners[..., 0], corners[..., 1]).min(axis=1)  # (K,)
 
     def covers(self, x: float, y: float, exclude: Sequence[int] = ()) -> bool:
         """Whether a detection nearer the sensor (not one in ``exclude``) hides (x, y)."""
         dx, dy = x - self.sensor[0], y - self.sensor[1]
         bearing, distance = math.atan2(dy, dx), math.hypot(dx, dy)
-        for k, bearings in enumerate(self.bearings):
-            if k in exclude or self.ranges[k] >= distance - SHADOW_STEP_M:
-                continue
-            d = (bearings - bearing + math.pi) % (2 * math.pi) - math.pi
-            if d.min() - SHADOW_MARGIN_RAD <= 0.0 <= d.max() + SHADOW_MARGIN_RAD:
-                return True
-        return False
+        nearer = self.ranges < distance - SHADOW_STEP_M
+        nearer[list(exclude)] = False
+        d = (self.bearings[nearer] - bearing + math.pi) % (2 * math.pi) - math.pi
+        return bool(np.any((d.min(axis=1, initial=np.inf) - SHADOW_MARGIN_RAD <= 0.0)
+                           & (0.0 <= d.max(axis=1, initial=-np.inf) + SHADOW_MARGIN_RAD)))
 
     def hidden_edges(self, extent: _Extent, exclude: Sequence[int]) -> tuple[bool, bool]:
         """Whether the low and the high end (in x) border a nearer object's shadow.
@@ -574,6 +572,7 @@ class _Track:
         self.time_ns = _measured_ns(detection)
         self.offset_ns = self.time_ns - detection.stamp_ns
         self.hits = [_Hit(detection, self.time_ns, e, BOTH, hidden)]
+        self._placed: tuple[tuple[float, float], tuple[_Hit, ...], FloatArray] | None = None
 
     @property
     def position(self) -> FloatArray:
@@ -582,6 +581,16 @@ class _Track:
     @property
     def velocity(self) -> FloatArray:
         return np.asarray(self.kf.x[2:, 0], dtype=np.float64)
+
+    def placed_centres(self) -> FloatArray:
+        """The centre of the full box at each hit (:func:`_centres`), placed again only when
+        the hits or the size changed: every ending track asks it of every host, each frame."""
+        size, placed = (self.length_m, self.width_m), self._placed
+        if not (placed and placed[0] == size and len(placed[1]) == len(self.hits)
+                and all(a is b for a, b in zip(placed[1], self.hits, strict=True))):
+            # the hits are held, so none of them is freed and its id reused
+            placed = self._placed = (size, tuple(self.hits), _centres(self)[1])
+        return placed[2]
 
     def box_extent(self) -> _Extent:
         """The predicted full box."""
@@ -596,7 +605,8 @@ class _Track:
             return
         F = np.eye(4)
         F[0, 2] = F[1, 3] = dt
-        along, across = self.config.accel_sigma_along_mps2 ** 2, self.config.accel_sigma_across_mps2 ** 2
+        config = self.config
+        along, across = config.accel_sigma_along_mps2 ** 2, config.accel_sigma_across_mps2 ** 2
         Q = np.zeros((4, 4))
         for k, g in ((0, along), (1, across)):  # Q = [[dt^4/4, dt^3/2], [dt^3/2, dt^2]] x G
             Q[k, k], Q[k + 2, k + 2] = dt ** 4 / 4 * g, dt ** 2 * g
@@ -959,7 +969,6 @@ class Tracker:
         self.fragments_dropped = 0
         self._recent: list[VehicleTrack] = []
         self._group_views: dict[tuple[int, ...], tuple[_Extent, tuple[bool, bool]]] = {}
-        self._host_centres: dict[int, FloatArray] = {}
 
     def update(self, stamp_ns: int, detections: Sequence[Detection]) -> TrackerOutput:
         """Track one frame's detections (road frame), all stamped ``stamp_ns``.
@@ -1281,7 +1290,6 @@ class Tracker:
         lost: list[_Track] = []
         snapshots: list[TrackSnapshot] = []
         finished: list[VehicleTrack] = []
-        self._host_centres = {}
         for track in self._lost:
             track.age += 1
             track.missed += 1
@@ -1343,10 +1351,7 @@ class Tracker:
             if times[0] > host_ns[-1] + window_ns or times[-1] < host_ns[0] - window_ns:
                 continue
             if isinstance(host, _Track):
-                # Hosts do not change while tracks age: their centres are placed once.
-                if host.track_id not in self._host_centres:
-                    self._host_centres[host.track_id] = _centres(host)[1]
-                centres = self._host_centres[host.track_id]
+                centres = host.placed_centres()
             else:
                 centres = host.centres_m
             t_s = (host_ns - host_ns[0]) * 1e-9
@@ -1365,7 +1370,6 @@ class Tracker:
             if inside >= config.piece_share * len(track.hits):
                 if isinstance(host, _Track):
                     host.absorb(track, span=False)
-                    self._host_centres.pop(host.track_id, None)  # it has more hits now
                 else:
                     self.fragments_dropped += 1
                 return True
