@@ -7,7 +7,8 @@ first 5 s, then times `Segmenter.segment` + `Tracker.update` per frame (the core
 `segmentation` and `tracking` nodes, no DDS; as in the graph, each frame's background
 learning is frozen under the boxes of the tracks confirmed or lost in the frame before)
 beside plain scikit-learn DBSCAN (eps 1.0 m, min_samples 5) on the same frame's foreground
-points. Prints median and 99th percentile.
+points. Prints median and 99th percentile of the CPU time (`time.process_time`: what one
+core spends, whatever else shares the machine).
 Goal (issue 4): median <= 20 ms a frame, 5x headroom at 10 Hz.
 """
 
@@ -47,19 +48,19 @@ def main() -> None:
     for index in range(run.frame_count):
         step = run.step(index)
         road = to_road(step.frames[0].frame.points, T)
-        started = time.perf_counter()
+        started = time.process_time()
         result = segmenter.segment(step.stamp_ns, road, T_road_sensor=T, live_boxes=live)
         output = tracker.update(step.stamp_ns, result.detections)
         live = [t.box for t in output.tracks if t.state in (TrackState.CONFIRMED, TrackState.LOST)]
-        elapsed = time.perf_counter() - started
+        elapsed = time.process_time() - started
         if index < warmup:
             continue
         foreground = segmenter.background.foreground(step.frames[0].frame.points)
         xy = np.stack([road['x'][foreground], road['y'][foreground]], axis=1)
-        started = time.perf_counter()
+        started = time.process_time()
         if len(xy):
             DBSCAN(eps=1.0, min_samples=5).fit(xy)
-        peer.append(time.perf_counter() - started)
+        peer.append(time.process_time() - started)
         ours.append(elapsed)
         sizes.append((len(road), len(xy)))
     ms = np.array(ours) * 1e3

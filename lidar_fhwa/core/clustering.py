@@ -46,6 +46,7 @@ Methods (``ClusteringConfig.method``):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -56,8 +57,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .boxes import BoxFitConfig, as_xyz, grid_cells, outline_box
-from .objects import OrientedBox
 from .errors import ConfigError
+from .objects import OrientedBox
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -481,9 +482,24 @@ def split_at_gaps(values: npt.NDArray[np.float64], indices: IntArray, max_extent
     return pieces
 
 
+def tracked_heading(xy: FloatArray, tracked: FloatArray) -> float | None:
+    """The heading of the tracked box that holds the centre of ``xy`` (the nearest centre
+    if several do), or None; ``tracked`` is (K, 5): centre x, y, heading, length, width."""
+    if not len(tracked):
+        return None
+    d = xy.mean(axis=0) - tracked[:, :2]
+    c, s = np.cos(tracked[:, 2]), np.sin(tracked[:, 2])
+    held = np.flatnonzero((np.abs(d[:, 0] * c + d[:, 1] * s) <= tracked[:, 3] / 2)
+                          & (np.abs(-d[:, 0] * s + d[:, 1] * c) <= tracked[:, 4] / 2))
+    if not len(held):
+        return None
+    return float(tracked[held[np.argmin(np.hypot(*d[held].T))], 2])
+
+
 def cluster_points(points: npt.ArrayLike | npt.NDArray[np.void],
                    config: ClusteringConfig | None = None,
-                   boxes: BoxFitConfig | None = None) -> ClusterResult:
+                   boxes: BoxFitConfig | None = None,
+                   tracked: Sequence[OrientedBox] = ()) -> ClusterResult:
     """Cluster a frame's foreground points and filter the clusters.
 
     Args:
@@ -491,12 +507,17 @@ def cluster_points(points: npt.ArrayLike | npt.NDArray[np.void],
         config: Method, parameters and obstacle filter; default :class:`ClusteringConfig()`.
         boxes: How each cluster's outline box is fitted (the filter measures it, and the
             objects keep it: one fit a cluster); default :class:`BoxFitConfig()`.
+        tracked: Boxes of tracked vehicles (heading: their direction of travel). A cluster
+            whose centre lies in one is boxed along that heading, not by a search: a side
+            view shows one face, the track knows which way the vehicle goes.
 
     Raises:
         CoreError: On a wrong shape or non-finite coordinates.
 
     """
     config, boxes = config or ClusteringConfig(), boxes or BoxFitConfig()
+    tracked_boxes = np.array([(b.center_x_m, b.center_y_m, b.heading_rad, b.length_m, b.width_m)
+                              for b in tracked]).reshape(-1, 5)
     xyz = as_xyz(points)
     labels = cluster_labels(xyz[:, :2], config)
     order = np.argsort(labels, kind='stable')
@@ -517,7 +538,8 @@ def cluster_points(points: npt.ArrayLike | npt.NDArray[np.void],
             piece, limits = xyz[indices], config.obstacle_filter
             # Too few points or too low for an object, whatever its outline: no box fit.
             boxed = len(piece) >= limits.min_points and piece[:, 2].max() >= limits.min_height_m
-            outline = outline_box(piece, boxes) if boxed else None
+            outline = (outline_box(piece, boxes, heading_hint_rad=tracked_heading(
+                piece[:, :2], tracked_boxes)) if boxed else None)
             size = measure_cluster(piece, outline)
             reason = limits.rejection(size)
             if reason is None:

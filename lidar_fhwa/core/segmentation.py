@@ -127,24 +127,33 @@ class Segmenter:
             stamp_ns: The frame's stamp [ns].
             points: The frame in the road frame (``POINT_DTYPE``, finite coordinates).
             T_road_sensor: (4, 4) pose of the sensor in the road frame.
-            live_boxes: Boxes of the live tracks (their latest state).
+            live_boxes: Boxes of the live tracks (their latest state): their points do not
+                teach the background, and a cluster inside one is boxed along its heading.
 
         Raises:
             CoreError: On a malformed point array.
 
         """
-        xyz = np.stack([points['x'], points['y'], points['z']], axis=1).astype(np.float64)
+        xyz = np.empty((len(points), 3))
+        for k, axis in enumerate(('x', 'y', 'z')):
+            xyz[:, k] = points[axis]
         in_sensor = (xyz - T_road_sensor[:3, 3]) @ T_road_sensor[:3, :3]
-        at_sensor = points.copy()
+        # the background reads the sensor-frame coordinates and the ring, nothing else
+        kept = [name for name in ('ring',) if name in (points.dtype.names or ())]
+        at_sensor = np.empty(len(points), dtype=[*((axis, points.dtype[axis]) for axis in 'xyz'),
+                                                 *((name, points.dtype[name]) for name in kept)])
         for k, axis in enumerate(('x', 'y', 'z')):
             at_sensor[axis] = in_sensor[:, k]
+        for name in kept:
+            at_sensor[name] = points[name]
         frozen = inside_boxes(xyz[:, :2], live_boxes, self.config.freeze_margin_m)
         warming_up = self.background.frames_learned < self.config.warmup_frames
         foreground = self.background.subtract(at_sensor, stamp_ns=stamp_ns, frozen=frozen)
         selected = np.flatnonzero(foreground)
         if warming_up:
             return Segmentation((), int(selected.size), (), warming_up=True)
-        result = cluster_points(xyz[selected], self.config.clustering, self.config.boxes)
+        result = cluster_points(xyz[selected], self.config.clustering, self.config.boxes,
+                                live_boxes)
         detections = tuple(
             Detection(stamp_ns, grown_to_least_size(outline, self.config.boxes),
                       points[selected[idx]])

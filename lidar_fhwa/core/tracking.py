@@ -646,7 +646,8 @@ class _Track:
                 or box.y_lo - extent.y_hi > across):
             return None
         anchor, along_error = self.anchor(extent, hidden)
-        sigma_along, sigma_across = np.sqrt(np.diag(self.kf.P)[:2] + np.diag(self.R))
+        P, R = self.kf.P, self.R
+        sigma_along, sigma_across = (math.sqrt(P[0, 0] + R[0, 0]), math.sqrt(P[1, 1] + R[1, 1]))
         gate_along = min(config.gate_along_m + config.gate_sigmas * sigma_along,
                          max(config.max_gate_along_m, config.gate_along_m))
         gate_across = min(config.gate_across_m + config.gate_sigmas * sigma_across,
