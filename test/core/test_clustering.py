@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -20,6 +21,7 @@ from lidar_fhwa.core.clustering import (
     ellipse_pairs,
 )
 from lidar_fhwa.core.errors import ConfigError, CoreError
+from lidar_fhwa.core.objects import OrientedBox
 from lidar_fhwa.eval.metrics import clusters_cover
 from lidar_fhwa.io.frame import POINT_DTYPE
 from lidar_fhwa.sim.frames import simulate_frame
@@ -173,6 +175,31 @@ def test_the_obstacle_filter_rejects_a_pole_and_a_too_small_cluster_with_the_rea
     assert 'height_to_length' in pole_rejected.reason and 'pole-like' in pole_rejected.reason
     assert small_rejected.reason.startswith('point_count 12 < min 20')
     assert small_rejected.size.point_count == 12
+    assert math.isnan(small_rejected.size.length_m)  # too few points: not boxed at all
+
+
+def test_a_cluster_inside_a_tracked_box_takes_the_track_heading_others_are_searched() -> None:
+    sedan = draw_vehicle('sedan', np.random.default_rng(3))
+    points, label = foreground([parked(1, sedan, 2.0, NEAR_LANE_Y_M),
+                                parked(2, sedan, -12.0, NEAR_LANE_Y_M)])
+    xyz = np.stack([points['x'], points['y'], points['z']], axis=1).astype(np.float64)
+    # both cars turned 3 degrees on the road, as a one-sided view can make a search believe
+    yaw = math.radians(3.0)
+    for vehicle_id in (1, 2):
+        mine = label == vehicle_id
+        centre = xyz[mine, :2].mean(axis=0)
+        d = xyz[mine, :2] - centre
+        xyz[mine, :2] = centre + d @ np.array([[math.cos(yaw), math.sin(yaw)],
+                                               [-math.sin(yaw), math.cos(yaw)]])
+    tracked = OrientedBox(float(xyz[label == 1, 0].mean()), float(xyz[label == 1, 1].mean()),
+                          sedan.length_m + 1.0, sedan.width_m + 1.0, 0.0)
+    result = cluster_points(xyz, ClusteringConfig(), tracked=[tracked])
+    assert len(result.clusters) == 2
+    outline = {int(np.bincount(label[c]).argmax()): box
+               for c, box in zip(result.clusters, result.outlines, strict=True)}
+    assert outline[1].heading_rad == 0.0  # along the track: it spans the points along x
+    assert outline[1].length_m == pytest.approx(np.ptp(xyz[label == 1, 0]))
+    assert math.degrees(outline[2].heading_rad) == pytest.approx(3.0, abs=1.0)  # searched
 
 
 @pytest.mark.parametrize(('size', 'reason'), [
