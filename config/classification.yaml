@@ -12,10 +12,14 @@
     # Wheels in the model's lower envelope (lidar_fhwa/core/axles.py):
     axles:
       bin_m: 0.05                  # envelope bins along the vehicle [m]
-      contact_m: 0.15              # a wheel's lowest points lie below this height [m]
+      contact_m: 0.15              # a wheel's lowest points below this: it touched the road [m]
+      max_floor_m: 0.3             # a higher valley up to this is a wheel not seen to its bottom
+      floor_band_m: 0.25           # ... if its floor (within this of its bottom) [m] ...
+      floor_width_m: [0.5, 1.2]    # ... is as long as a tyre's chord [m]
+      gap_m: 0.1                   # upward spikes this short are filled in a floor [m]
       min_prominence_m: 0.15       # the envelope rises this much on both sides of a wheel
       min_width_m: 0.05            # ... and stays down this long [m]
-      min_spacing_m: 0.95          # dips closer than this are one wheel [m]
+      min_spacing_m: 0.7           # wheels with axles closer than this are one [m]
       contact_band_m: 0.12         # a wheel touches the road within this of its lowest [m]
       contact_half_m: 0.45         # ... up to this far each way from its valley [m]
       dual_width_m: 0.3            # near-side contact wider across than this: dual tyres [m]

@@ -99,8 +99,8 @@ def test_a_site_trains_and_evaluates_on_its_own_replayed_and_labelled_vehicles(
     assert done.returncode == 0, done.stdout + done.stderr
     results = json.loads((out / 'evaluation.json').read_text())['methods']
     assert results['site']['accuracy'] == 1.0  # the two it was trained on
-    # The truck shows one wheel of its two: the axle count is wrong for it, right for the car.
-    assert 'Axle count right: 0.000 of the trucks (Classes 5-14), 0.500 of all.' in done.stdout
+    # Both of the truck's axles are read (the old reader missed one), and the car's two.
+    assert 'Axle count right: 1.000 of the trucks (Classes 5-14), 1.000 of all.' in done.stdout
     broken = tmp_path / 'broken.csv'
     broken.write_text('track_id,fhwa_class\n1,2\n2,15\n')
     done = run_cli('train', '--report', str(report), '--labels', str(broken), '-o',

@@ -5,7 +5,10 @@ source paper's lower profile. Along the vehicle, the lowest points form an envel
 runs along the sills, the underside or the chassis and drops to the road at each wheel.
 Each drop to the road that stands out from the envelope on both sides is a wheel; its axle
 lies at the middle of the points where it touches the road, which a wheel's round bottom
-spreads evenly fore and aft.
+spreads evenly fore and aft. Where no scan line reached a wheel's bottom (a truck's wheels,
+seen from a roadside sensor, often), the lowest line across its face leaves a floor a little
+above the road instead: a wheel when it is as long as a tyre's chord, which a mud flap,
+landing gear or a low skirt is not.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy.ndimage import grey_opening
 from scipy.signal import find_peaks
 
 from lidar_fhwa.core.checks import check_ranges
@@ -28,11 +32,27 @@ class AxleConfig:
 
     Attributes:
         bin_m: Envelope bins along the vehicle [m].
-        contact_m: A wheel's lowest points lie below this height [m]; a sill or a low
-            bumper may come down to 0.15-0.25 m, but no lower between the wheels. A wheel
-            whose bottom no scan line reached is missed: higher valleys, even prominent
-            ones, are mostly mud flaps, tanks and landing gear (accepting those 0.3 m
-            deep up to 0.4 m high overcounted 50 of 84 simulated vehicles).
+        contact_m: A wheel whose lowest points lie below this height touched the road [m];
+            a sill or a low bumper may come down to 0.15-0.25 m, but no lower between the
+            wheels.
+        max_floor_m: A higher valley, up to this height, is a wheel whose bottom no scan
+            line reached [m] when its floor is as long as a tyre's chord
+            (``floor_width_m``). Without that test higher valleys are mostly mud flaps,
+            tanks and landing gear: 38 of 120 simulated trucks (seeds 1 and 3) overcounted.
+            Above 0.3 m hang the bottoms of fuel tanks, as long as a tyre: at 0.4 m, 11 of
+            160 overcounted, against none.
+        floor_band_m: The floor is where the envelope stays within this of the valley's
+            bottom [m]: the lowest scan line across a tyre's face is slanted and broken.
+        floor_width_m: The floor's least and greatest length [m]: a tyre's chord at the
+            height of its lowest scan line (0.7-0.9 m for a truck's at 0.15-0.3 m), which
+            the floor's broken line may overrun or fall short of. Landing gear and mud
+            flaps are shorter (the least length alone left 3 of those 38 overcounts), a
+            low side skirt or a bus's belly longer (the rest). With both, 117 of the 120
+            trucks had their axle count right, against 104 with ``contact_m`` alone.
+        gap_m: Upward spikes of the envelope up to this long are bins that no low scan
+            line crossed, and are filled where a floor is measured (not where valleys
+            are found: a car's wheel stands out from its sill by as little as 0.15 m,
+            and some of that is such spikes) [m].
         min_prominence_m: The envelope must rise at least this much on both sides of a
             wheel [m]: about the gap between a car's wheel bottom and its sill. At 0.06 m
             the dips of noisy far-lane models counted as wheels: replayed simulated bags
@@ -40,14 +60,17 @@ class AxleConfig:
             ``min_spacing_m`` 0.95).
         min_width_m: ... and stay down over at least this length [m] (one bin: a wheel
             seen in few frames may touch the road in one).
-        min_spacing_m: Two dips closer than this are one wheel [m]: a wheel often shows
-            one at each end of its contact, 0.5-0.9 m apart. Tandems are over 1.02 m apart
-            (40 in); a car trailer's close pair (0.85-1.0 m) reads as one axle, and its
-            class as a car with a trailer still.
+        min_spacing_m: Two wheels whose axles are closer than this are one [m]: a wheel
+            often shows a dip at each end of its contact, 0.5-0.9 m apart, but each dip's
+            contact gives nearly the same axle (on simulated passes 0.5-0.75 m gave the
+            same counts, 0.4 m doubled a wheel). Then a car trailer's close pair
+            (0.85-1.0 m) stays two axles, which 0.95 m made one; tandems are over 1.02 m
+            apart (40 in).
         contact_band_m: A wheel touches the road where the envelope stays within this
             height of its lowest [m] ...
-        contact_half_m: ... up to this far each way along the vehicle from its valley [m];
-            under half the shortest tandem (1.02 m), so that a neighbour stays out.
+        contact_half_m: ... up to this far each way along the vehicle from its valley, or
+            from its floor's middle [m]; under half the shortest tandem (1.02 m), so that a
+            neighbour stays out.
         dual_width_m: A wheel whose near-side contact points spread wider than this across
             the vehicle has dual tyres [m]. Weak evidence from the side: 2 in 3 dual axles
             look single in simulated passes, but a single one never looked dual.
@@ -56,9 +79,13 @@ class AxleConfig:
 
     bin_m: float = 0.05
     contact_m: float = 0.15
+    max_floor_m: float = 0.3
+    floor_band_m: float = 0.25
+    floor_width_m: tuple[float, float] = (0.5, 1.2)
+    gap_m: float = 0.1
     min_prominence_m: float = 0.15
     min_width_m: float = 0.05
-    min_spacing_m: float = 0.95
+    min_spacing_m: float = 0.7
     contact_band_m: float = 0.12
     contact_half_m: float = 0.45
     dual_width_m: float = 0.3
@@ -68,6 +95,10 @@ class AxleConfig:
         check_ranges(self, {
             'bin_m': 0 < self.bin_m <= 0.5,
             'contact_m': 0 < self.contact_m <= 1,
+            'max_floor_m': self.contact_m <= self.max_floor_m <= 1,
+            'floor_band_m': self.floor_band_m > 0,
+            'floor_width_m': 0 <= self.floor_width_m[0] <= self.floor_width_m[1],
+            'gap_m': self.gap_m >= 0,
             'min_prominence_m': self.min_prominence_m > 0,
             'min_width_m': self.min_width_m >= 0,
             'min_spacing_m': self.min_spacing_m > 0,
@@ -149,43 +180,67 @@ def detect_axles(points: npt.ArrayLike, *, near: int,
         msg = f'axles need (N >= 3, 3) finite points, got shape {xyz.shape}'
         raise AxleError(msg)
     x0, envelope = lower_envelope(xyz, config.bin_m)
-    # An empty bin is no wheel. No smoothing: a wheel seen in few frames may touch the road
-    # in a single bin (a median of three lost 3 in 84 simulated axle counts), and where the
-    # scan lines hit a wheel bottom unevenly the deepest of its dips wins below.
+    # An empty bin is no wheel. No smoothing where valleys are found: a wheel seen in few
+    # frames may touch the road in a single bin (a median of three lost 3 in 84 simulated
+    # axle counts), and where the scan lines hit a wheel bottom unevenly the deepest of its
+    # dips wins below. Only a floor is measured on the envelope with its gaps filled.
     envelope = np.where(np.isnan(envelope), np.nanmax(envelope), envelope)
+    gap = round(config.gap_m / config.bin_m)
+    filled = grey_opening(envelope, size=gap + 1) if gap else envelope
     valleys, _ = find_peaks(-envelope, prominence=config.min_prominence_m,
                             width=config.min_width_m / config.bin_m)
-    candidates = sorted((envelope[k], k) for k in valleys if envelope[k] <= config.contact_m)
-    wheels: list[tuple[float, int]] = []
-    for bottom, k in candidates:  # deepest first: it wins over a shallower one beside it
-        if all(abs(k - other) * config.bin_m >= config.min_spacing_m for _, other in wheels):
-            wheels.append((bottom, k))
-    axles = sorted((_contact(xyz, envelope, x0, k, bottom, near, config)
-                    for bottom, k in wheels), reverse=True)
-    return Axles(tuple(a[0] for a in axles), tuple(a[1] for a in axles))
+    contact_reach = int(config.contact_half_m / config.bin_m)
+    floor_reach = int(config.floor_width_m[1] / config.bin_m) + 1
+    wheels: list[tuple[float, float, bool]] = []  # bottom, axle, dual
+    for k in valleys:
+        bottom = float(envelope[k])
+        if bottom <= config.contact_m:
+            run = _run(envelope, k, bottom + config.contact_band_m, contact_reach)
+        elif bottom <= config.max_floor_m:
+            run = _run(filled, k, bottom + config.floor_band_m, floor_reach)
+            length = (run[1] - run[0] + 1) * config.bin_m
+            if not config.floor_width_m[0] <= length <= config.floor_width_m[1]:
+                continue
+        else:
+            continue
+        wheels.append((bottom, *_contact(xyz, x0 + (run[0] + run[1] + 1) / 2 * config.bin_m,
+                                         bottom, near, config)))
+    kept: list[tuple[float, float, bool]] = []
+    for wheel in sorted(wheels):  # deepest first: it wins over a shallower one beside it
+        if all(abs(wheel[1] - other[1]) >= config.min_spacing_m for other in kept):
+            kept.append(wheel)
+    kept.sort(key=lambda wheel: -wheel[1])
+    return Axles(tuple(w[1] for w in kept), tuple(w[2] for w in kept))
 
 
-def _contact(xyz: FloatArray, envelope: FloatArray, x0: float, k: int, bottom: float,
-             near: int, config: AxleConfig) -> tuple[float, bool]:
+def _run(envelope: FloatArray, k: int, limit: float, reach: int) -> tuple[int, int]:
+    """The first and last bin of the stretch around bin ``k`` below ``limit``.
+
+    A one-bin gap is bridged; the stretch ends ``reach`` bins each way at most.
+    """
+    low = high = k
+    last = len(envelope) - 1
+    while k - low < reach and low > 0 and (envelope[low - 1] <= limit
+                                           or envelope[max(low - 2, 0)] <= limit):
+        low -= 1
+    while high - k < reach and high < last and (envelope[high + 1] <= limit
+                                                or envelope[min(high + 2, last)] <= limit):
+        high += 1
+    return low, high
+
+
+def _contact(xyz: FloatArray, middle: float, bottom: float, near: int,
+             config: AxleConfig) -> tuple[float, bool]:
     """One wheel's axle position and dual-tyre evidence, from where it touches the road.
 
-    The envelope is followed from the valley's bin while it stays within the band of the
-    bottom (a one-bin gap bridged), at most ``contact_half_m`` each way: a car's wheel often
-    shows two dips, one at each end of its contact. The points below the band within
-    ``contact_half_m`` of that run's middle are the contact; the axle lies at the middle of
-    their 5-95 % range along the vehicle, which a stray point cannot move.
+    ``middle`` is that of the stretch around the valley where the envelope stays near its
+    bottom: for a wheel that touched the road, within ``contact_band_m`` and at most
+    ``contact_half_m`` each way (a car's wheel often shows two dips, one at each end of its
+    contact); for a floor, the floor. The points below the band within ``contact_half_m``
+    of it are the contact; the axle lies at the middle of their 5-95 % range along the
+    vehicle, which a stray point cannot move.
     """
     limit = bottom + config.contact_band_m
-    reach = int(config.contact_half_m / config.bin_m)
-    low = high = k
-    while k - low < reach and (envelope[max(low - 1, 0)] <= limit
-                               or envelope[max(low - 2, 0)] <= limit) and low > 0:
-        low -= 1
-    last = len(envelope) - 1
-    while high - k < reach and (envelope[min(high + 1, last)] <= limit
-                                or envelope[min(high + 2, last)] <= limit) and high < last:
-        high += 1
-    middle = x0 + (low + high + 1) / 2 * config.bin_m
     contact = xyz[(np.abs(xyz[:, 0] - middle) < config.contact_half_m) & (xyz[:, 2] < limit)]
     if len(contact) < 3:
         return middle, False

@@ -7,7 +7,7 @@ from functools import cache
 import numpy as np
 import pytest
 
-from lidar_fhwa.core.axles import AxleConfig, Axles, detect_axles, near_side
+from lidar_fhwa.core.axles import AxleConfig, Axles, detect_axles, lower_envelope, near_side
 from lidar_fhwa.core.errors import AxleError, ConfigError
 from lidar_fhwa.core.reconstruction import VehicleModel, VehiclePass, reconstruct
 from lidar_fhwa.sim.dataset import DatasetConfig, SimulatedPass, simulate_pass
@@ -39,6 +39,7 @@ def axles_of(m: VehicleModel, points: np.ndarray | None = None) -> Axles:
     (9, 2),   # tractor and 53 ft van: 1-2-2
     (14, 1),  # tandem truck and full trailer: 1-2-1-1
     (2, 0),   # sedan: wheel bottoms a hand's width below the sills
+    (2, 1),   # car and trailer: 1-1-2, the trailer's pair 0.92 m apart
 ])
 def test_a_reconstructed_vehicle_has_its_axles_at_their_spacings(
         fhwa_class: int, index: int) -> None:
@@ -54,6 +55,21 @@ def test_axles_survive_the_lowest_tenth_of_a_metre_lost_to_the_background() -> N
     m = model(9, 2)
     truth = simulated(9, 2).truth
     axles = axles_of(m, m.points[m.points[:, 2] > 0.1])
+    assert axles.count == 5
+    np.testing.assert_allclose(axles.spacings_m, truth.axle_spacings_m, atol=0.15)
+
+
+def test_wheels_whose_bottoms_no_scan_line_reached_are_found_from_their_floors() -> None:
+    # A 5-axle double: under its last two axles the envelope stays above contact_m, and
+    # read from its drops to the road alone it had 3 axles.
+    truth = simulated(11, 0).truth
+    m = model(11, 0)
+    config = AxleConfig()
+    x0, envelope = lower_envelope(m.points, config.bin_m)
+    x = x0 + (np.arange(len(envelope)) + 0.5) * config.bin_m
+    for axle in truth.axle_positions_m[3:]:
+        assert np.nanmin(envelope[np.abs(x - axle) < 0.5]) > config.contact_m
+    axles = axles_of(m)
     assert axles.count == 5
     np.testing.assert_allclose(axles.spacings_m, truth.axle_spacings_m, atol=0.15)
 
@@ -96,6 +112,17 @@ def test_low_hanging_parts_and_a_stray_point_are_no_wheels() -> None:
     assert detect_axles(points, near=-1).count == 2
 
 
+def test_a_floor_as_long_as_a_tyre_is_a_wheel_but_landing_gear_and_a_skirt_are_not() -> None:
+    body = box((-6.0, 6.0), (-1.25, 1.25), (1.1, 3.5))
+    unseen_bottom = wheel(-3.0, 0.5)
+    unseen_bottom = unseen_bottom[unseen_bottom[:, 2] > 0.2]  # no scan line reached lower
+    landing_gear = box((1.0, 1.3), (-1.25, 1.25), (0.25, 1.1))
+    skirt = box((-1.8, 0.5), (-1.25, -1.2), (0.28, 1.1))
+    points = np.concatenate([body, wheel(4.5, 0.5), unseen_bottom, landing_gear, skirt])
+    np.testing.assert_allclose(detect_axles(points, near=-1).positions_m, [4.5, -3.0],
+                               atol=0.05)
+
+
 def test_dual_tyres_show_as_a_contact_wide_across_the_vehicle() -> None:
     body = box((-6.0, 6.0), (-1.25, 1.25), (1.1, 3.5))
     # The tread of two tyres side by side where they meet the road, 0.6 m across.
@@ -136,6 +163,7 @@ def test_malformed_points_are_a_clear_error(points: np.ndarray) -> None:
 
 
 @pytest.mark.parametrize('change', [{'bin_m': 0.0}, {'contact_m': -0.1},
+                                    {'max_floor_m': 0.1}, {'floor_width_m': (1.2, 0.5)},
                                     {'min_spacing_m': 0.0}, {'dual_width_m': float('nan')}])
 def test_settings_out_of_range_are_refused(change: dict) -> None:
     with pytest.raises(ConfigError, match='AxleConfig'):
