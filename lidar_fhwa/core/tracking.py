@@ -129,6 +129,15 @@ class TrackerConfig:
             of vehicles glimpsed between nearer ones whose own tracks count them, and a
             pass extrapolated from a few frames is a guess; they are counted as dropped
             fragments.
+        duplicate_pass_s, duplicate_across_m, duplicate_speed_mps: A longer track that
+            never crossed x = 0 while seen, whose extrapolated pass lies within
+            ``duplicate_pass_s`` of a pass that another track saw, within
+            ``duplicate_across_m`` across and ``duplicate_speed_mps`` in speed, was that
+            vehicle seen in pieces (a far lane's truck glimpsed between nearer ones before
+            or after its own track took it): counted as a fragment, not reported. One whose
+            pass is still ahead is held until it is past [s, m, m/s]. On the simulated
+            heavy-occlusion runs, 5 of the 6 doubled vehicles of one seed and 1 of its 60
+            hits had extrapolated passes.
         piece_share: A track that ends with this share of its frames inside the full box
             of a vehicle tracked longer, in its lane, was a piece of it (see
             ``Tracker._merged_as_piece``).
@@ -180,6 +189,9 @@ class TrackerConfig:
     measurement_sigma_across_m: float = 0.2
     heading_min_speed_mps: float = 1.0
     min_hits_without_pass: int = 10
+    duplicate_pass_s: float = 1.5
+    duplicate_across_m: float = 1.5
+    duplicate_speed_mps: float = 2.0
     piece_share: float = 0.8
     reid_window_s: float = 3.0
     reid_accel_mps2: float = 1.0
@@ -969,6 +981,7 @@ class Tracker:
         self._lost: list[_Track] = []
         self.fragments_dropped = 0
         self._recent: list[VehicleTrack] = []
+        self._held: list[VehicleTrack] = []
         self._group_views: dict[tuple[int, ...], tuple[_Extent, tuple[bool, bool]]] = {}
 
     def update(self, stamp_ns: int, detections: Sequence[Detection]) -> TrackerOutput:
@@ -1033,19 +1046,57 @@ class Tracker:
                 finished.append(_finish(track, reasons.get(id(track),
                                                            FinishReason.END_OF_STREAM)))
         self._tracks, self._lost, self._together = [], [], {}
-        return tuple(self._vehicles(sorted(finished, key=lambda v: v.track_id)))
+        return tuple(self._vehicles(sorted(finished, key=lambda v: v.track_id), final=True))
 
-    def _vehicles(self, finished: list[VehicleTrack]) -> list[VehicleTrack]:
-        """The finished tracks that are vehicles: a short one that never crossed x = 0
-        while seen is counted in ``fragments_dropped`` instead."""
+    def _vehicles(self, finished: list[VehicleTrack], *, final: bool = False,
+                  ) -> list[VehicleTrack]:
+        """The finished tracks that are vehicles, and the held ones now released.
+
+        A short one that never crossed x = 0 while seen is counted in ``fragments_dropped``
+        instead; a longer one is held until its pass is past (``final``: the stream ended),
+        then dropped the same way if another track saw that pass (``duplicate_pass_s``).
+        """
+        config = self.config
         vehicles = [v for v in finished if not v.pass_time_extrapolated
-                    or v.hits >= self.config.min_hits_without_pass]
+                    or v.hits >= config.min_hits_without_pass]
         self.fragments_dropped += len(finished) - len(vehicles)
         # Kept a while: a piece of one of them may end later.
         if self._last_stamp_ns is not None:
-            keep_ns = self._last_stamp_ns - round(2 * self.config.reid_window_s * 1e9)
+            keep_ns = self._last_stamp_ns - round(
+                max(2 * config.reid_window_s, 2 * config.duplicate_pass_s) * 1e9)
             self._recent = [v for v in self._recent if v.t_last_ns >= keep_ns] + vehicles
-        return vehicles
+        self._held += [v for v in vehicles if v.pass_time_extrapolated]
+        released, held = [], []
+        now_ns = self._last_stamp_ns or 0
+        for vehicle in self._held:
+            if self._seen_passing(vehicle):
+                self.fragments_dropped += 1
+            elif final or now_ns > vehicle.pass_time_ns + round(config.duplicate_pass_s * 1e9):
+                released.append(vehicle)
+            else:
+                held.append(vehicle)
+        self._held = held
+        return [v for v in vehicles if not v.pass_time_extrapolated] + released
+
+    def _seen_passing(self, vehicle: VehicleTrack) -> bool:
+        """Whether another track saw a pass like ``vehicle``'s extrapolated one: a finished
+        vehicle that crossed x = 0 while seen, or a live confirmed track past x = 0 (its
+        crossing time from its filtered position and speed)."""
+        config = self.config
+        speed = vehicle.speed_at_pass_mps()
+        passes = [(v.pass_time_ns, v.lateral_offset_m, v.speed_at_pass_mps(), v.direction)
+                  for v in self._recent if v is not vehicle and not v.pass_time_extrapolated]
+        for track in self._tracks + self._lost:
+            x, vx = float(track.kf.x[0, 0]), float(track.kf.x[2, 0])
+            if track.confirmed and vx != 0 and x * vx > 0:
+                passes.append((track.time_ns - round(x / vx * 1e9), float(track.kf.x[1, 0]),
+                               abs(vx), 1 if vx > 0 else -1))
+        return any(
+            direction == vehicle.direction
+            and abs(t_ns - vehicle.pass_time_ns) <= config.duplicate_pass_s * 1e9
+            and abs(lateral - vehicle.lateral_offset_m) <= config.duplicate_across_m
+            and abs(v - speed) <= config.duplicate_speed_mps
+            for t_ns, lateral, v, direction in passes)
 
     # the steps
     def _check_frame(self, stamp_ns: int, detections: Sequence[Detection]) -> int:

@@ -507,6 +507,26 @@ def test_a_short_track_that_never_crossed_the_line_is_a_dropped_fragment() -> No
     assert vehicle.pass_time_extrapolated and tracker.fragments_dropped == 0
 
 
+@pytest.mark.parametrize('duplicate_pass_s', [1.5, 0.0])
+def test_a_far_lane_piece_whose_pass_another_track_saw_is_not_counted_twice(
+        duplicate_pass_s: float) -> None:
+    # A far-lane vehicle glimpsed up the road as a piece 1.3 m out (its roof over nearer
+    # traffic), lost, and tracked across x = 0 by a track of its own that did not take the
+    # piece's id (re-identification off, as where its predicted box misses).
+    config = TrackerConfig(duplicate_pass_s=duplicate_pass_s, max_missed_frames=3,
+                           reid_window_s=0.0)
+    tracker = Tracker(config)
+    outputs = [tracker.update(f.stamp_ns, list(f.detections.values()))
+               for f in frames_of({0: (10.9, 0, 9), 1: (9.6, 15, 45)}, 80)]
+    finished = [v for o in outputs for v in o.finished] + list(tracker.finish_all())
+    if duplicate_pass_s:
+        (vehicle,) = finished
+        assert vehicles_in(vehicle).keys() == {1} and not vehicle.pass_time_extrapolated
+        assert tracker.fragments_dropped == 1
+    else:  # without the rule the piece is a second vehicle, its pass extrapolated
+        assert sorted(v.pass_time_extrapolated for v in finished) == [False, True]
+
+
 def test_a_track_seen_in_fewer_frames_than_min_hits_is_never_a_vehicle() -> None:
     finished, outputs = run(frames_of({0: (5.5, 3, 4)}, 30))
     assert finished == []
