@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 from sklearn.cluster import DBSCAN  # noqa: E402
 
 from lidar_fhwa.core.segmentation import Segmenter  # noqa: E402
-from lidar_fhwa.core.tracking import Tracker, TrackState  # noqa: E402
+from lidar_fhwa.core.tracking import Tracker, TrackerOutput, TrackState  # noqa: E402
 from lidar_fhwa.sim.scenario import load_scenario  # noqa: E402
 from lidar_fhwa.sim.simulate import ScenarioRun  # noqa: E402
 
@@ -36,6 +36,23 @@ def to_road(points: np.ndarray, T: np.ndarray) -> np.ndarray:
     return road
 
 
+class NodeCores:
+    """`Segmenter` and `Tracker` one frame at a time as the `segmentation` and `tracking`
+    nodes run them: the background frozen under the boxes of the tracks confirmed or lost in
+    the frame before (the tracks topic the segmentation node listens to)."""
+
+    def __init__(self) -> None:
+        self.segmenter, self.tracker = Segmenter(), Tracker()
+        self.live: list = []
+
+    def frame(self, stamp_ns: int, road: np.ndarray, T: np.ndarray) -> TrackerOutput:
+        result = self.segmenter.segment(stamp_ns, road, T_road_sensor=T, live_boxes=self.live)
+        output = self.tracker.update(stamp_ns, result.detections)
+        self.live = [t.box for t in output.tracks
+                     if t.state in (TrackState.CONFIRMED, TrackState.LOST)]
+        return output
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=20.0)
@@ -43,19 +60,17 @@ def main() -> None:
     warmup = 50
     run = ScenarioRun(load_scenario('heavy_occlusion'), seed=0, duration_s=args.seconds + 5.0)
     T = run.scenario.sensors[0].mount.T_road_sensor()
-    segmenter, tracker = Segmenter(), Tracker()
-    ours, peer, sizes, live = [], [], [], []
+    cores = NodeCores()
+    ours, peer, sizes = [], [], []
     for index in range(run.frame_count):
         step = run.step(index)
         road = to_road(step.frames[0].frame.points, T)
         started = time.process_time()
-        result = segmenter.segment(step.stamp_ns, road, T_road_sensor=T, live_boxes=live)
-        output = tracker.update(step.stamp_ns, result.detections)
-        live = [t.box for t in output.tracks if t.state in (TrackState.CONFIRMED, TrackState.LOST)]
+        cores.frame(step.stamp_ns, road, T)
         elapsed = time.process_time() - started
         if index < warmup:
             continue
-        foreground = segmenter.background.foreground(step.frames[0].frame.points)
+        foreground = cores.segmenter.background.foreground(step.frames[0].frame.points)
         xy = np.stack([road['x'][foreground], road['y'][foreground]], axis=1)
         started = time.process_time()
         if len(xy):

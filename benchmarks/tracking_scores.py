@@ -25,8 +25,7 @@ os.environ.setdefault('OMP_NUM_THREADS', '1')  # one core, as the nodes run
 
 import numpy as np  # noqa: E402
 
-from lidar_fhwa.core.segmentation import Segmenter  # noqa: E402
-from lidar_fhwa.core.tracking import Tracker, TrackState, VehicleTrack  # noqa: E402
+from lidar_fhwa.core.tracking import VehicleTrack  # noqa: E402
 from lidar_fhwa.eval.score import score_report  # noqa: E402
 from lidar_fhwa.eval.truth import read_ground_truth  # noqa: E402
 from lidar_fhwa.sim.scenario import load_scenario  # noqa: E402
@@ -34,7 +33,7 @@ from lidar_fhwa.sim.simulate import ScenarioRun  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenario_scores import ROOT, SCENARIOS, cli, error  # noqa: E402
-from segmentation_tracking import to_road  # noqa: E402
+from segmentation_tracking import NodeCores, to_road  # noqa: E402
 
 
 def report_row(track: VehicleTrack) -> dict[str, object]:
@@ -52,20 +51,16 @@ def score_run(name: str, seed: int, duration_s: float) -> str:
             '--duration', str(duration_s))
     run = ScenarioRun(load_scenario(name), seed=seed, duration_s=duration_s)
     T = run.scenario.sensors[0].mount.T_road_sensor()
-    segmenter, tracker = Segmenter(), Tracker()
-    live: list = []
+    cores = NodeCores()
     finished: list[VehicleTrack] = []
     cpu_s = []
     for index in range(run.frame_count):
         step = run.step(index)
         road = to_road(step.frames[0].frame.points, T)
         started = time.process_time()
-        result = segmenter.segment(step.stamp_ns, road, T_road_sensor=T, live_boxes=live)
-        output = tracker.update(step.stamp_ns, result.detections)
+        finished += cores.frame(step.stamp_ns, road, T).finished
         cpu_s.append(time.process_time() - started)
-        live = [t.box for t in output.tracks if t.state in (TrackState.CONFIRMED, TrackState.LOST)]
-        finished += output.finished
-    finished += tracker.finish_all()
+    finished += cores.tracker.finish_all()
     report = {'source': str(bag), 'frames': run.frame_count, 'frames_dropped': 0,
               'duration_s': duration_s, 'errors': [],
               'vehicles': [report_row(t) for t in finished]}
