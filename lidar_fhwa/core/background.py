@@ -425,8 +425,10 @@ class BackgroundModel:
         x, y, z = (np.asarray(points[n], np.float32) for n in ('x', 'y', 'z'))
         with np.errstate(invalid='ignore', over='ignore'):
             range_m = np.sqrt(x * x + y * y + z * z)
-            index = np.flatnonzero(np.isfinite(range_m) & (range_m >= cfg.min_range_m))
-        x, y, z, range_m = x[index], y[index], z[index], range_m[index]
+            usable = np.isfinite(range_m) & (range_m >= cfg.min_range_m)
+        index = np.flatnonzero(usable)
+        if index.size < usable.size:  # most frames: every point usable, nothing to gather
+            x, y, z, range_m = x[index], y[index], z[index], range_m[index]
         column = (np.floor((np.arctan2(y, x) + np.pi) / math.radians(cfg.azimuth_bin_deg))
                   .astype(np.int64) % cfg.azimuth_columns)
         if cfg.cells == 'ring':
@@ -630,8 +632,8 @@ class BackgroundModel:
         cfg = self.config
         ranges, weights = self.range_m, self.weight
         beyond = np.repeat(self.empty_weight[None], cfg.modes, axis=0)
-        for mode in range(cfg.modes):
-            beyond += weights[mode] * (ranges[mode] >= ranges)
+        for mode in range(cfg.modes):  # in place where it counts: no (K, C) temporaries
+            np.add(beyond, weights[mode], out=beyond, where=ranges[mode] >= ranges)
         # The limit of the farthest such mode (the larger limit where a nearer mode is wider).
         limit = np.where((beyond >= cfg.far_weight) & (weights >= cfg.min_weight),
                          ranges - tolerance, -np.inf).max(axis=0)

@@ -132,12 +132,15 @@ class TrackerConfig:
         duplicate_pass_s, duplicate_across_m, duplicate_speed_mps: A longer track that
             never crossed x = 0 while seen, whose extrapolated pass lies within
             ``duplicate_pass_s`` of a pass that another track saw, within
-            ``duplicate_across_m`` across and ``duplicate_speed_mps`` in speed, was that
-            vehicle seen in pieces (a far lane's truck glimpsed between nearer ones before
-            or after its own track took it): counted as a fragment, not reported. One whose
+            ``duplicate_across_m`` across and ``duplicate_speed_mps`` in speed, and that lay
+            inside that track's full box whenever both were seen, was that vehicle seen in
+            pieces (a far lane's truck glimpsed between nearer ones before or after its own
+            track took it): counted as a fragment, not reported. One whose
             pass is still ahead is held until it is past [s, m, m/s]. On the simulated
             heavy-occlusion runs, 5 of the 6 doubled vehicles of one seed and 1 of its 60
-            hits had extrapolated passes.
+            hits had extrapolated passes; the rule drops 1 of the 10 doubled vehicles of
+            three seeds (3 without the full-box test, which also dropped a truck that a car
+            tailgated at 1.5 s).
         piece_share: A track that ends with this share of its frames inside the full box
             of a vehicle tracked longer, in its lane, was a piece of it (see
             ``Tracker._merged_as_piece``).
@@ -1081,22 +1084,32 @@ class Tracker:
     def _seen_passing(self, vehicle: VehicleTrack) -> bool:
         """Whether another track saw a pass like ``vehicle``'s extrapolated one: a finished
         vehicle that crossed x = 0 while seen, or a live confirmed track past x = 0 (its
-        crossing time from its filtered position and speed)."""
+        crossing time from its filtered position and speed). In the frames where both were
+        seen, ``vehicle`` must lie inside the other's full box (grown by
+        ``edge_tolerance_m``): a piece of it, not the vehicle tailgating it."""
         config = self.config
         speed = vehicle.speed_at_pass_mps()
-        passes = [(v.pass_time_ns, v.lateral_offset_m, v.speed_at_pass_mps(), v.direction)
+        # (pass time, lateral, speed, direction, stamps, centre x at each, length)
+        passes = [(v.pass_time_ns, v.lateral_offset_m, v.speed_at_pass_mps(), v.direction,
+                   [d.stamp_ns for d in v.detections], v.centres_m[:, 0], v.length_m)
                   for v in self._recent if v is not vehicle and not v.pass_time_extrapolated]
         for track in self._tracks + self._lost:
             x, vx = float(track.kf.x[0, 0]), float(track.kf.x[2, 0])
             if track.confirmed and vx != 0 and x * vx > 0:
                 passes.append((track.time_ns - round(x / vx * 1e9), float(track.kf.x[1, 0]),
-                               abs(vx), 1 if vx > 0 else -1))
+                               abs(vx), 1 if vx > 0 else -1,
+                               [h.detection.stamp_ns for h in track.hits],
+                               track.placed_centres()[:, 0], track.length_m))
+        seen = {d.stamp_ns: _extent([d]) for d in vehicle.detections}
+        reach = config.edge_tolerance_m
         return any(
             direction == vehicle.direction
             and abs(t_ns - vehicle.pass_time_ns) <= config.duplicate_pass_s * 1e9
             and abs(lateral - vehicle.lateral_offset_m) <= config.duplicate_across_m
             and abs(v - speed) <= config.duplicate_speed_mps
-            for t_ns, lateral, v, direction in passes)
+            and all(x - length / 2 - reach <= seen[k].lo and seen[k].hi <= x + length / 2 + reach
+                    for k, x in zip(stamps, centres.tolist(), strict=True) if k in seen)
+            for t_ns, lateral, v, direction, stamps, centres, length in passes)
 
     # the steps
     def _check_frame(self, stamp_ns: int, detections: Sequence[Detection]) -> int:

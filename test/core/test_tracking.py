@@ -262,15 +262,24 @@ def test_a_vehicle_back_after_a_longer_occlusion_in_plain_view_keeps_its_id(
 
 def test_without_re_identification_a_longer_occlusion_finishes_the_track_and_starts_another(
         truck_scale: Pass) -> None:
-    config = TrackerConfig(max_missed_frames=5, reid_window_s=0.0)
     vehicle_id = 1
     seen = [i for i, f in enumerate(truck_scale.frames) if vehicle_id in f.detections]
     gap = range(seen[50], seen[50] + 8)
     frames = hidden(truck_scale.frames, vehicle_id, gap)
+    # Without the duplicate-pass rule both tracks are vehicles, the first one lost ...
+    config = TrackerConfig(max_missed_frames=5, reid_window_s=0.0, duplicate_pass_s=0.0)
     finished, _ = run(frames, config)
     mine = [t for t in finished if vehicles_in(t).keys() == {vehicle_id}]
     assert len(mine) == 2
     assert mine[0].finish_reason == FinishReason.LOST
+    # ... with it (the gap hides the pass), the first is a piece of the track that went on
+    # past x = 0 where the first's pass lay: the vehicle is counted once.
+    tracker = Tracker(TrackerConfig(max_missed_frames=5, reid_window_s=0.0))
+    finished = [v for f in frames
+                for v in tracker.update(f.stamp_ns, list(f.detections.values())).finished]
+    finished += tracker.finish_all()
+    assert len([t for t in finished if vehicles_in(t).keys() == {vehicle_id}]) == 1
+    assert tracker.fragments_dropped >= 1
 
 
 # --- two vehicles close together --------------------------------------------------------------

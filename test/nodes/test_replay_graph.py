@@ -103,14 +103,16 @@ def test_demo_prints_its_table_and_writes_a_report_of_the_schema(run_cli, tmp_pa
         # The length is measured on the strictly cleaned points, a subset of the model's.
         assert vehicle['length_m'] - 0.01 <= np.ptp(xyz[:, 0]) <= vehicle['length_m'] + 0.5
     # Each vehicle was classified. The car (Class 2, 2.77 m wheelbase) shows both wheels and
-    # the rules decide; the box truck, 2 s in view at the far side, shows its rear one only,
-    # no rule matches and the DNN decides (README).
+    # the rules decide; the box truck, 2 s in view at the far side, shows its wheels only as
+    # floors above the road, read as wheels (core/axles.py), its wheelbase 5.52 m: rules and
+    # DNN agree on Class 5 (README).
     car = next(v for v in report['vehicles'] if v['direction'] == 1)
     truck = next(v for v in report['vehicles'] if v['direction'] == -1)
     assert (car['fhwa_class'], car['axle_count']) == (2, 2), car
     assert abs(car['axle_spacings_m'][0] - 2.77) < 0.3, car
     assert car['class_scores']['2'] == 1.0
-    assert (truck['fhwa_class'], truck['axle_count']) == (5, 1), truck
-    assert f"track {truck['id']}: class 5 by dnn" in done.stdout + done.stderr
+    assert (truck['fhwa_class'], truck['axle_count']) == (5, 2), truck
+    assert abs(truck['axle_spacings_m'][0] - 5.52) < 0.3, truck
+    assert f"track {truck['id']}: class 5 by fused" in done.stdout + done.stderr
     header = next(line for line in done.stdout.splitlines() if line.lstrip().startswith('id '))
     assert header.split()[-3:] == ['fhwa_class', 'axle_count', 'axle_spacings_m']
