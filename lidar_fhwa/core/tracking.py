@@ -42,7 +42,7 @@ VLP-32C sweep takes 0.1 s); dt comes from those times, never from an assumed per
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
 from enum import Enum, IntEnum
 
@@ -1089,27 +1089,34 @@ class Tracker:
         ``edge_tolerance_m``): a piece of it, not the vehicle tailgating it."""
         config = self.config
         speed = vehicle.speed_at_pass_mps()
-        # (pass time, lateral, speed, direction, stamps, centre x at each, length)
-        passes = [(v.pass_time_ns, v.lateral_offset_m, v.speed_at_pass_mps(), v.direction,
-                   [d.stamp_ns for d in v.detections], v.centres_m[:, 0], v.length_m)
-                  for v in self._recent if v is not vehicle and not v.pass_time_extrapolated]
+
+        def like_its_pass(t_ns: int, lateral: float, v: float, direction: int) -> bool:
+            return (direction == vehicle.direction
+                    and abs(t_ns - vehicle.pass_time_ns) <= config.duplicate_pass_s * 1e9
+                    and abs(lateral - vehicle.lateral_offset_m) <= config.duplicate_across_m
+                    and abs(v - speed) <= config.duplicate_speed_mps)
+
+        # Candidates by their pass first (cheap); centres placed only for those that match.
+        candidates: list[tuple[list[int], Callable[[], FloatArray], float]] = [
+            ([d.stamp_ns for d in v.detections], lambda v=v: v.centres_m[:, 0], v.length_m)
+            for v in self._recent if v is not vehicle and not v.pass_time_extrapolated
+            and like_its_pass(v.pass_time_ns, v.lateral_offset_m, v.speed_at_pass_mps(),
+                              v.direction)]
         for track in self._tracks + self._lost:
             x, vx = float(track.kf.x[0, 0]), float(track.kf.x[2, 0])
-            if track.confirmed and vx != 0 and x * vx > 0:
-                passes.append((track.time_ns - round(x / vx * 1e9), float(track.kf.x[1, 0]),
-                               abs(vx), 1 if vx > 0 else -1,
-                               [h.detection.stamp_ns for h in track.hits],
-                               track.placed_centres()[:, 0], track.length_m))
+            if (track.confirmed and vx != 0 and x * vx > 0
+                    and like_its_pass(track.time_ns - round(x / vx * 1e9),
+                                      float(track.kf.x[1, 0]), abs(vx), 1 if vx > 0 else -1)):
+                candidates.append(([h.detection.stamp_ns for h in track.hits],
+                                   lambda t=track: t.placed_centres()[:, 0], track.length_m))
+        if not candidates:
+            return False
         seen = {d.stamp_ns: _extent([d]) for d in vehicle.detections}
         reach = config.edge_tolerance_m
         return any(
-            direction == vehicle.direction
-            and abs(t_ns - vehicle.pass_time_ns) <= config.duplicate_pass_s * 1e9
-            and abs(lateral - vehicle.lateral_offset_m) <= config.duplicate_across_m
-            and abs(v - speed) <= config.duplicate_speed_mps
-            and all(x - length / 2 - reach <= seen[k].lo and seen[k].hi <= x + length / 2 + reach
-                    for k, x in zip(stamps, centres.tolist(), strict=True) if k in seen)
-            for t_ns, lateral, v, direction, stamps, centres, length in passes)
+            all(x - length / 2 - reach <= seen[k].lo and seen[k].hi <= x + length / 2 + reach
+                for k, x in zip(stamps, centres().tolist(), strict=True) if k in seen)
+            for stamps, centres, length in candidates)
 
     # the steps
     def _check_frame(self, stamp_ns: int, detections: Sequence[Detection]) -> int:
