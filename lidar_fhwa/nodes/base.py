@@ -110,6 +110,21 @@ class StageNode(Node):
             first = self.create_timer(0.2, first_beat)
             self.create_timer(1.0, beat)
 
+    def declare_drain_s(self, most_s: float = 10.0) -> float:
+        """Declare and read ``drain_s``, how long :meth:`drain` waits for what upstream is
+        still sending [s].
+
+        Raises:
+            ParameterValueError: Outside 0 .. ``most_s`` (the supervisor kills a node that
+                takes 15 s to stop).
+
+        """
+        self.declare_parameter('drain_s', 1.0)
+        drain_s = float(self.get_parameter('drain_s').value)
+        if not 0 <= drain_s <= most_s:
+            raise ParameterValueError(f'drain_s must be within 0..{most_s:g} s, got {drain_s!r}')
+        return drain_s
+
     def drain(self, executor: SingleThreadedExecutor) -> None:
         """Hand on what the node holds before it stops; the default holds nothing."""
 

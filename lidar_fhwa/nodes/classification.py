@@ -56,7 +56,6 @@ class ClassificationNode(StageNode):
         self.declare_parameter('model_path', 'shipped')
         self.declare_parameter('frame_id', 'road')
         self.declare_parameter('status_period_s', 1.0)
-        self.declare_parameter('drain_s', 1.0)
         try:
             self._config = declare_config(self, ClassificationConfig())
             rules = str(self.get_parameter('rules_path').value) or shipped(SHIPPED_RULES)
@@ -68,9 +67,7 @@ class ClassificationNode(StageNode):
         except (CoreError, ValueError, TypeError) as error:
             raise ParameterValueError(str(error)) from error
         self._frame_id = str(self.get_parameter('frame_id').value)
-        self._drain_s = float(self.get_parameter('drain_s').value)
-        if not 0 <= self._drain_s <= 10:
-            raise ParameterValueError(f'drain_s must be within 0..10 s, got {self._drain_s!r}')
+        self._drain_s = self.declare_drain_s()
         self.drops = DropCounter()
         self.models = 0
         self.classified = 0

@@ -58,7 +58,6 @@ class InspectionNode(StageNode):
         self.declare_parameter('sensor_y_m', 0.0)
         self.declare_parameter('frame_id', 'station')
         self.declare_parameter('status_period_s', 1.0)
-        self.declare_parameter('drain_s', 1.0)
         param = self.get_parameter
         try:
             self._config = declare_config(self, InspectionConfig())
@@ -72,9 +71,7 @@ class InspectionNode(StageNode):
             raise ParameterValueError(str(error)) from error
         self._sensor_y_m = float(param('sensor_y_m').value)
         self._frame_id = str(param('frame_id').value)
-        self._drain_s = float(param('drain_s').value)
-        if not 0 <= self._drain_s <= 10:
-            raise ParameterValueError(f'drain_s must be within 0..10 s, got {self._drain_s!r}')
+        self._drain_s = self.declare_drain_s()
         self.drops = DropCounter()
         self.models = 0
         self.inspected = 0

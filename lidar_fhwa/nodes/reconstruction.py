@@ -58,7 +58,6 @@ class ReconstructionNode(StageNode):
         self.declare_parameter('worker_index', 0)
         self.declare_parameter('frame_id', 'vehicle')
         self.declare_parameter('status_period_s', 1.0)
-        self.declare_parameter('drain_s', 1.0)
         self._workers = int(self.get_parameter('workers').value)
         self._worker_index = int(self.get_parameter('worker_index').value)
         if not 0 <= self._worker_index < self._workers:
@@ -66,10 +65,7 @@ class ReconstructionNode(StageNode):
                 f'worker_index must be within 0..workers-1, got {self._worker_index!r} of '
                 f'workers {self._workers!r}')
         self._frame_id = str(self.get_parameter('frame_id').value)
-        self._drain_s = float(self.get_parameter('drain_s').value)
-        # The supervisor kills a node that takes 15 s to stop: leave room for the builds.
-        if not 0 <= self._drain_s <= 10:
-            raise ParameterValueError(f'drain_s must be within 0..10 s, got {self._drain_s!r}')
+        self._drain_s = self.declare_drain_s()
         self._types = rclpy_message_types()
         self.drops = DropCounter()
         self.observations = 0

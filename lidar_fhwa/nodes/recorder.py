@@ -53,14 +53,11 @@ class RecorderNode(StageNode):
         super().__init__('recorder', **node_kwargs)
         self.declare_parameter('records_path', 'out/records.jsonl')
         self.declare_parameter('report_path', 'out/report.json')
-        self.declare_parameter('drain_s', 1.0)
         records = str(self.get_parameter('records_path').value)
         report = str(self.get_parameter('report_path').value)
-        self._drain_s = float(self.get_parameter('drain_s').value)
         if not records or not report:
             raise ParameterValueError('records_path and report_path must be non-empty')
-        if not 0 <= self._drain_s <= 60:
-            raise ParameterValueError(f'drain_s must be within 0..60 s, got {self._drain_s!r}')
+        self._drain_s = self.declare_drain_s(60.0)
         self._report_path = Path(report)
         self._models_dir = self._report_path.with_suffix('.models')
         # A restarted recorder keeps what it had: the records on disk, and re-sent samples
