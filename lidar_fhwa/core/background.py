@@ -95,6 +95,12 @@ class BackgroundConfig:
     frames_per_observation: int = 1
     """Frames pooled into one observation of the cells: 1 for a sensor that samples every
     cell every frame; more where a frame covers only part of them (Livox)."""
+    row_turns: int = 2
+    """The rows learn in turns: each observation folds in every ``row_turns``-th row (the
+    next turn's rows the next time), each over the time since its own last turn. At 10 Hz a
+    cell still learns five times a second, far faster than ``adaptation_time_s`` moves, and a
+    frame's learning costs half: it is most of the background's work, on every cell of the
+    grid. The foreground test reads every cell every frame."""
     far_weight: float = 0.1
     """Share of the returns at or beyond the far limit, empty observations counting as
     infinitely far."""
@@ -145,6 +151,7 @@ class BackgroundConfig:
             'modes': is_whole(self.modes) and 1 <= self.modes <= 16,
             'frames_per_observation': is_whole(self.frames_per_observation)
             and 1 <= self.frames_per_observation <= 100,
+            'row_turns': is_whole(self.row_turns) and 1 <= self.row_turns <= self.rows,
             **{name: _finite(getattr(self, name)) and 0 < getattr(self, name) <= 1
                for name in shares},
             'margin_fraction': _finite(self.margin_fraction) and 0 <= self.margin_fraction < 1,
@@ -167,7 +174,8 @@ class BackgroundConfig:
         The HAP gets elevation bands over its 25 deg field of view and pools ten frames into
         an observation: its non-repetitive pattern hits a 0.5 deg cell in only about half of
         its 0.1 s frames, and in every second of them. A cell it leaves empty that often is
-        not open sky, so its ``open_weight`` is higher.
+        not open sky, so its ``open_weight`` is higher. Its rows learn together: an
+        observation comes once a second.
 
         Raises:
             ConfigError: On an unknown model or an override that names no field.
@@ -178,7 +186,8 @@ class BackgroundConfig:
             'VLP-16': {'rings': 16},
             'HAP': {'cells': 'elevation', 'azimuth_bin_deg': 0.5, 'elevation_bin_deg': 0.5,
                     'elevation_min_deg': -12.5, 'elevation_max_deg': 12.5,
-                    'frames_per_observation': 10, 'open_weight': 0.3, 'spread_factor': 5.0},
+                    'frames_per_observation': 10, 'row_turns': 1, 'open_weight': 0.3,
+                    'spread_factor': 5.0},
         }
         if model not in presets:
             msg = f'No background cells for sensor model {model!r}; known: {sorted(presets)!r}'
@@ -214,6 +223,25 @@ class _Located:
     cell: npt.NDArray[np.int64]
     range_m: FloatArray
     column: npt.NDArray[np.int64]
+
+
+class _PartOfGrid:
+    """Some rows of the cell grid: views of a model's (..., C) arrays as (..., rows, columns)
+    cut to those rows, and a cell's index among them. Learning in turns writes through the
+    views."""
+
+    def __init__(self, rows: slice, row_count: int, columns: int) -> None:
+        self.rows, self.row_count, self.columns = rows, row_count, columns
+        self.start, _, self.step = rows.indices(row_count)
+        self.shape = (len(range(row_count)[rows]), columns)
+        self.size = self.shape[0] * columns
+
+    def of(self, array: npt.NDArray[Any]) -> npt.NDArray[Any]:
+        return array.reshape(*array.shape[:-1], self.row_count, self.columns)[..., self.rows, :]
+
+    def local(self, cell: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+        row, column = np.divmod(cell, self.columns)
+        return (row - self.start) // self.step * self.columns + column
 
 
 class BackgroundModel:
@@ -257,6 +285,11 @@ class BackgroundModel:
         self._last_stamp_ns: int | None = None
         self._pending: list[tuple[_Located, BoolArray, BoolArray]] = []
         self._pending_s = 0.0
+        self._turn = 0
+        self._since_turn_s = np.zeros(self.config.row_turns)
+        self._mode_tolerance_m = np.empty(shape, np.float32)
+        self._edge_tolerance_m = np.empty(shape, np.float32)
+        self._far_limit_m = np.empty(self.cell_count, np.float32)
         self._refresh()
 
     @property
@@ -515,54 +548,72 @@ class BackgroundModel:
         return grid.reshape(-1)
 
     def _learn_observation(self) -> None:
-        """Fold the pending frames into the modes of every cell that is neither frozen nor
-        in an azimuth column none of the frames scanned."""
+        """Fold the pending frames into the modes of this turn's rows (``row_turns``), in
+        every cell that is neither frozen nor in an azimuth column none of the frames
+        scanned."""
         cfg = self.config
-        pending, elapsed_s = self._pending, self._pending_s
+        pending = self._pending
+        self._since_turn_s += self._pending_s
         self._pending, self._pending_s = [], 0.0
-        scanned = np.logical_or.reduce([columns for *_, columns in pending])
-        still = np.logical_or.reduce([cells for _, cells, _ in pending])
-        still |= ~np.tile(scanned, cfg.rows)
+        turn, self._turn = self._turn, (self._turn + 1) % cfg.row_turns
+        elapsed_s, self._since_turn_s[turn] = float(self._since_turn_s[turn]), 0.0
+        rows, columns = self._turn_rows(turn), cfg.azimuth_columns
+        part = _PartOfGrid(rows, cfg.rows, columns)
+        scanned = np.logical_or.reduce([scanned for *_, scanned in pending])
+        still = part.of(np.logical_or.reduce([cells for _, cells, _ in pending])) | ~scanned
         cell = np.concatenate([at.cell for at, *_ in pending])
         range_m = np.concatenate([at.range_m for at, *_ in pending])
-        keep = ~still[cell]
-        cell, range_m = cell[keep], range_m[keep]
+        in_turn = np.flatnonzero(cell // columns % cfg.row_turns == turn)
+        cell, range_m = cell[in_turn], range_m[in_turn]
+        local = part.local(cell)
+        keep = ~still.reshape(-1)[local]
+        cell, range_m, local = cell[keep], range_m[keep], local[keep]
         # 1. Each return is a share of its cell's observation (a cell's shares sum to 1).
-        returns = np.bincount(cell, minlength=self.cell_count)
-        share = 1.0 / returns.take(cell)
-        farthest = np.zeros(self.cell_count, np.float32)
-        np.maximum.at(farthest, cell, range_m)
+        returns = np.bincount(local, minlength=part.size)
+        share = 1.0 / returns.take(local)
+        farthest = np.zeros(part.size, np.float32)
+        np.maximum.at(farthest, local, range_m)
         # 2. Match returns to modes, opening modes in the weakest slots for the others.
         slot = self._assign_modes(cell, range_m)
         matched = slot >= 0
-        cell, slot, range_m, share = cell[matched], slot[matched], range_m[matched], share[matched]
-        flat, size, shape = slot * self.cell_count + cell, self.range_m.size, self.range_m.shape
+        cell, slot, range_m, share, local = (cell[matched], slot[matched], range_m[matched],
+                                             share[matched], local[matched])
+        flat, size = slot * part.size + local, cfg.modes * part.size
+        shape = (cfg.modes, *part.shape)
         # A return in front of the far limit is backed where its cell also returned from
         # beyond it (returns at the limit back nothing: a truck alone is not its own wall).
         limit_m = self._far_limit_m.take(cell)
-        backed = (range_m < limit_m) & (farthest.take(cell) >= limit_m)
+        backed = (range_m < limit_m) & (farthest.take(local) >= limit_m)
         returned_backed = np.bincount(flat[backed], minlength=size).reshape(shape) > 0
         seen, seen_m, deviation_m = (
             np.bincount(flat, weights, size).reshape(shape).astype(np.float32)
             for weights in (share, share * range_m,
-                            share * np.abs(range_m - self.range_m.take(flat))))
+                            share * np.abs(range_m - self.range_m.take(
+                                slot * self.cell_count + cell))))
         # 3. A running mean at first, then an exponential average; still cells stay as they are.
-        rate = np.maximum(1.0 / (self.observations + 1.0),
+        observations = part.of(self.observations)
+        rate = np.maximum(1.0 / (observations + 1.0),
                           -math.expm1(-elapsed_s / cfg.adaptation_time_s)).astype(np.float32)
         rate[still] = 0.0
         returned = seen > 0
-        self.weight += rate * (seen - self.weight)
-        self.backed += rate * (returned_backed - self.backed)
-        self.empty_weight += rate * ((returns == 0) - self.empty_weight)
+        weight, backed_share = part.of(self.weight), part.of(self.backed)
+        weight += rate * (seen - weight)
+        backed_share += rate * (returned_backed - backed_share)
+        empty_weight = part.of(self.empty_weight)
+        empty_weight += rate * ((returns.reshape(part.shape) == 0) - empty_weight)
         follow, mean_m, spread_m = (
             np.divide(numerator, denominator, out=np.zeros(shape, np.float32), where=returned)
-            for numerator, denominator in ((rate * seen, self.weight), (seen_m, seen),
+            for numerator, denominator in ((rate * seen, weight), (seen_m, seen),
                                            (deviation_m, seen)))
-        self.range_m += follow * (mean_m - self.range_m)
-        self.spread_m += follow * (spread_m - self.spread_m)
-        self.observations += ~still
+        range_now, spread_now = part.of(self.range_m), part.of(self.spread_m)
+        range_now += follow * (mean_m - range_now)
+        spread_now += follow * (spread_m - spread_now)
+        observations += ~still
         # 4. The tolerances and far limits for the next foreground test.
-        self._refresh()
+        self._refresh(rows)
+
+    def _turn_rows(self, turn: int) -> slice:
+        return slice(turn, None, self.config.row_turns)
 
     def _assign_modes(self, cell: npt.NDArray[np.int64], range_m: FloatArray,
                       ) -> npt.NDArray[np.int64]:
@@ -572,7 +623,10 @@ class BackgroundModel:
         that matches none opens a mode in the weakest slot this observation has not used,
         unless every such slot holds ``min_weight`` (an established surface is not pushed out
         by a truck passing with more ranges than there are slots), and the cell's other
-        unmatched returns try again: once per slot at most.
+        unmatched returns try again: once per slot at most. A slot holds its place only with
+        two observations' worth of weight too: while the running mean gives each of a cell's
+        first observations a large share, a vehicle passing as a model starts fills every
+        slot with ranges seen once, and what it hid would get none when it shows.
         """
         slot = self._nearest_mode(cell, range_m)
         used = np.zeros(self.range_m.shape, bool)
@@ -584,7 +638,9 @@ class BackgroundModel:
                 break
             cells, first = np.unique(cell[open_points], return_index=True)
             weight = self.weight[:, cells]
-            free = np.where(used[:, cells] | (weight >= self.config.min_weight), np.inf, weight)
+            established = weight >= np.maximum(self.config.min_weight,
+                                               2.0 / (self.observations[cells] + 1.0))
+            free = np.where(used[:, cells] | established, np.inf, weight)
             weakest = np.argmin(free, axis=0)
             room = np.isfinite(free[weakest, np.arange(cells.size)])
             cells, weakest, first = cells[room], weakest[room], first[room]
@@ -615,30 +671,35 @@ class BackgroundModel:
             np.copyto(slot, mode, where=better)
         return slot
 
-    def _refresh(self) -> None:
-        """Derive what the tests read from the modes: each mode's range tolerance (-1 for an
-        unused slot), the same for backed modes only, and the far limits."""
+    def _refresh(self, rows: slice = slice(None)) -> None:
+        """Derive what the tests read from the modes, in ``rows`` (the rest are as they
+        were): each mode's range tolerance (-1 for an unused slot), the same for backed modes
+        only, and the far limits."""
         cfg = self.config
-        tolerance = self._tolerance_m(self.range_m, self.spread_m)
-        self._mode_tolerance_m = np.where(self.weight > 0, tolerance, np.float32(-1))
-        self._edge_tolerance_m = np.where(self.backed >= cfg.backed_weight, tolerance,
-                                          np.float32(-1))
-        self._far_limit_m = self._far_limits(tolerance)
+        part = _PartOfGrid(rows, cfg.rows, cfg.azimuth_columns)
+        range_m, spread_m, weight = (part.of(a) for a in (self.range_m, self.spread_m,
+                                                          self.weight))
+        tolerance = self._tolerance_m(range_m, spread_m)
+        part.of(self._mode_tolerance_m)[...] = np.where(weight > 0, tolerance, np.float32(-1))
+        part.of(self._edge_tolerance_m)[...] = np.where(
+            part.of(self.backed) >= cfg.backed_weight, tolerance, np.float32(-1))
+        part.of(self._far_limit_m)[...] = self._far_limits(part, tolerance)
 
-    def _far_limits(self, tolerance: FloatArray) -> FloatArray:
-        """(C,) the farthest mode of ``min_weight`` with ``far_weight`` of the returns at or
-        beyond it, less its tolerance; inf where the cell is open, has no such mode, or has
-        learned nothing yet."""
+    def _far_limits(self, part: _PartOfGrid, tolerance: FloatArray) -> FloatArray:
+        """The farthest mode of ``min_weight`` with ``far_weight`` of the returns at or
+        beyond it, less its tolerance, in the cells of ``part``; inf where the cell is open,
+        has no such mode, or has learned nothing yet."""
         cfg = self.config
-        ranges, weights = self.range_m, self.weight
-        beyond = np.repeat(self.empty_weight[None], cfg.modes, axis=0)
+        ranges, weights = part.of(self.range_m), part.of(self.weight)
+        empty_weight = part.of(self.empty_weight)
+        beyond = np.repeat(empty_weight[None], cfg.modes, axis=0)
         for mode in range(cfg.modes):  # in place where it counts: no (K, C) temporaries
             np.add(beyond, weights[mode], out=beyond, where=ranges[mode] >= ranges)
         # The limit of the farthest such mode (the larger limit where a nearer mode is wider).
         limit = np.where((beyond >= cfg.far_weight) & (weights >= cfg.min_weight),
                          ranges - tolerance, -np.inf).max(axis=0)
-        is_open = ((self.empty_weight >= cfg.open_weight) | ~np.isfinite(limit)
-                   | (self.observations == 0))
+        is_open = ((empty_weight >= cfg.open_weight) | ~np.isfinite(limit)
+                   | (part.of(self.observations) == 0))
         return np.where(is_open, np.inf, limit).astype(np.float32)
 
     def _has_neighbours(self, cell: npt.NDArray[np.int64], range_m: FloatArray) -> BoolArray:
@@ -662,9 +723,10 @@ class BackgroundModel:
         row, column = np.divmod(cell, columns)
         neighbours = np.where(farthest[cell] - nearest[cell] <= radius, count[cell] - 1, 0)
         # Along the ring first: most points are done after two cells and leave the loop.
+        short = np.flatnonzero(neighbours < cfg.min_neighbours)
         for d_row, d_column in ((0, -1), (0, 1), (-1, 0), (1, 0), (-1, -1), (-1, 1), (1, -1),
                                 (1, 1)):
-            short = np.flatnonzero(neighbours < cfg.min_neighbours)
+            short = short[neighbours[short] < cfg.min_neighbours]
             if short.size == 0:
                 break
             other_row = row[short] + d_row

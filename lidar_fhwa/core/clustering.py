@@ -52,7 +52,7 @@ from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -372,6 +372,17 @@ def ellipse_pairs(xy: FloatArray, along_m: FloatArray, across_m: float
     return np.concatenate(a_parts), np.concatenate(b_parts)
 
 
+def _pair_graph(a: IntArray, b: IntArray, n: int) -> csr_matrix:
+    """The (n, n) sparse graph of edges a[k] -> b[k], built as CSR from a stable radix sort
+    of ``a``: scipy's COO conversion sorts every row's indices, which the components do not
+    need, and took 40 % of their time."""
+    key = a.astype(np.int16 if n <= np.iinfo(np.int16).max else np.int32)
+    indptr = np.zeros(n + 1, np.int32)
+    np.cumsum(np.bincount(a, minlength=n), out=indptr[1:])
+    indices = b[np.argsort(key, kind='stable')].astype(np.int32)
+    return csr_matrix((np.ones(len(a)), indices, indptr), shape=(n, n))
+
+
 def dbscan_on_pairs(a: IntArray, b: IntArray, weights: IntArray, min_samples: int) -> IntArray:
     """DBSCAN labels (-1: noise) from the neighbour pairs of ``len(weights)`` points.
 
@@ -387,8 +398,7 @@ def dbscan_on_pairs(a: IntArray, b: IntArray, weights: IntArray, min_samples: in
     total = w + np.bincount(a, w[b], n) + np.bincount(b, w[a], n)
     core = total >= min_samples
     joined = core[a] & core[b]
-    graph = coo_matrix((np.ones(int(joined.sum())), (a[joined], b[joined])), shape=(n, n))
-    _, component = connected_components(graph, directed=False)
+    _, component = connected_components(_pair_graph(a[joined], b[joined], n), directed=False)
     labels = np.where(core, component, -1)
     for border, centre in ((a, b), (b, a)):
         take = ~core[border] & core[centre]

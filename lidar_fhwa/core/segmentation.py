@@ -156,6 +156,6 @@ class Segmenter:
                                 live_boxes)
         detections = tuple(
             Detection(stamp_ns, grown_to_least_size(outline, self.config.boxes),
-                      points[selected[idx]])
+                      points.take(selected[idx]))  # take: 10x a structured fancy index
             for idx, outline in zip(result.clusters, result.outlines, strict=True))
         return Segmentation(detections, int(selected.size), result.rejected)

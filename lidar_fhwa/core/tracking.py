@@ -499,15 +499,17 @@ class _Shadows:
         self.bearings = np.arctan2(corners[..., 1], corners[..., 0])  # (K, 4)
         self.ranges = np.hypot(corners[..., 0], corners[..., 1]).min(axis=1)  # (K,)
 
-    def covers(self, x: float, y: float, exclude: Sequence[int] = ()) -> bool:
-        """Whether a detection nearer the sensor (not one in ``exclude``) hides (x, y)."""
-        dx, dy = x - self.sensor[0], y - self.sensor[1]
-        bearing, distance = math.atan2(dy, dx), math.hypot(dx, dy)
-        nearer = self.ranges < distance - SHADOW_STEP_M
-        nearer[list(exclude)] = False
-        d = (self.bearings[nearer] - bearing + math.pi) % (2 * math.pi) - math.pi
-        return bool(np.any((d.min(axis=1, initial=np.inf) - SHADOW_MARGIN_RAD <= 0.0)
-                           & (0.0 <= d.max(axis=1, initial=-np.inf) + SHADOW_MARGIN_RAD)))
+    def covers(self, xs: Sequence[float], y: float, exclude: Sequence[int] = ()) -> list[bool]:
+        """Whether a detection nearer the sensor (not one in ``exclude``) hides each of the
+        points (x, y), x in ``xs``."""
+        dx, dy = np.asarray(xs, dtype=np.float64) - self.sensor[0], y - self.sensor[1]
+        bearing, distance = np.arctan2(dy, dx), np.hypot(dx, dy)
+        nearer = self.ranges[None, :] < distance[:, None] - SHADOW_STEP_M  # (P, K)
+        nearer[:, list(exclude)] = False
+        d = (self.bearings[None] - bearing[:, None, None] + math.pi) % (2 * math.pi) - math.pi
+        spans = ((d.min(axis=2) - SHADOW_MARGIN_RAD <= 0.0)
+                 & (0.0 <= d.max(axis=2) + SHADOW_MARGIN_RAD))
+        return (spans & nearer).any(axis=1).tolist()
 
     def hidden_edges(self, extent: _Extent, exclude: Sequence[int]) -> tuple[bool, bool]:
         """Whether the low and the high end (in x) border a nearer object's shadow.
@@ -515,14 +517,14 @@ class _Shadows:
         Such an end is where the view of the vehicle stops, not where the vehicle does.
         """
         near = extent.near(float(self.sensor[1]))[0]
-        return (self.covers(extent.lo - SHADOW_STEP_M, near, exclude),
-                self.covers(extent.hi + SHADOW_STEP_M, near, exclude))
+        low, high = self.covers((extent.lo - SHADOW_STEP_M, extent.hi + SHADOW_STEP_M), near,
+                                exclude)
+        return low, high
 
     def hides(self, extent: _Extent) -> bool:
         """Whether nearer detections hide two of a box's ends and middle."""
         near = extent.near(float(self.sensor[1]))[0]
-        xs = (extent.lo, (extent.lo + extent.hi) / 2, extent.hi)
-        return sum(self.covers(x, near) for x in xs) >= 2
+        return sum(self.covers((extent.lo, (extent.lo + extent.hi) / 2, extent.hi), near)) >= 2
 
 
 # --- one track --------------------------------------------------------------------------------

@@ -307,6 +307,43 @@ def test_non_finite_and_blind_zone_points_are_never_foreground() -> None:
     assert model.frames_learned == frames_learned
 
 
+def points_along_x(ring: int, ranges_m: list[float]) -> np.ndarray:
+    points = np.zeros(len(ranges_m), POINT_DTYPE)
+    points['x'], points['ring'] = ranges_m, ring
+    return points
+
+
+def test_the_rows_learn_in_turns_each_over_its_own_time() -> None:
+    model = BackgroundModel(BackgroundConfig(min_neighbours=0))
+    assert model.config.row_turns == 2
+    frame = np.concatenate([points_along_x(ring, [20.0]) for ring in (4, 5)])
+    model.update(frame, stamp_ns=0)
+    cells = model._locate(frame).cell
+    assert model.observations[cells].tolist() == [1, 0]  # ring 4's turn first
+    model.update(frame, stamp_ns=100_000_000)
+    assert model.observations[cells].tolist() == [1, 1]
+    assert model.foreground(points_along_x(5, [10.0])).tolist() == [True]
+    assert model.foreground(points_along_x(5, [20.0])).tolist() == [False]
+    assert BackgroundConfig.for_sensor('HAP').row_turns == 1  # one observation a second
+
+
+def test_what_a_vehicle_hid_as_the_model_started_becomes_and_stays_background() -> None:
+    # A vehicle crosses the cell in the first frames, one range a frame: more ranges than
+    # slots, each seen once. The wall it hid must get a slot when it shows: else its share
+    # is lost, the vehicle's ranges fade below min_weight, and the cell turns open (every
+    # return foreground) until one of them has faded out of its slot.
+    model = BackgroundModel(BackgroundConfig(min_neighbours=0, row_turns=1))
+    for k in range(8):
+        model.update(points_along_x(5, [9.4 - 0.6 * k]))
+    wall = points_along_x(5, [16.0])
+    foreground = []
+    for _ in range(40):
+        model.update(wall)
+        foreground.append(model.foreground(wall).item())
+    assert not any(foreground[1:]), foreground
+    assert model.foreground(points_along_x(5, [12.0])).tolist() == [True]
+
+
 def test_a_ring_the_model_does_not_have_is_refused_with_its_value() -> None:
     points = np.zeros(2, POINT_DTYPE)
     points['x'] = 5.0
@@ -352,6 +389,7 @@ def test_a_frozen_mask_of_the_wrong_shape_or_type_is_refused() -> None:
     ('cells', 'range'), ('rings', 0), ('azimuth_bin_deg', 0.0), ('azimuth_bin_deg', np.nan),
     ('modes', 0), ('far_weight', 1.5), ('backed_weight', 0.0), ('frames_per_observation', 0),
     ('elevation_min_deg', 20.0), ('margin_m', -0.1), ('min_neighbours', -1), ('rings', 2.5),
+    ('row_turns', 0), ('row_turns', 33),
 ])
 def test_a_bad_config_value_is_refused_naming_the_field(field: str, value: object) -> None:
     with pytest.raises(ConfigError, match=f'BackgroundConfig.{field} is out of range'):
