@@ -248,7 +248,8 @@ def reconstruct(vehicle_pass: VehiclePass,
         deskewed = [xyz - offsets[:, None] * v for (xyz, offsets), v
                     in zip(swept, motion, strict=True)]
         outliers_kept = outliers_kept or [
-            _inliers(c, config.outlier_neighbours, config.outlier_std_ratio) for c in deskewed]
+            _inliers(c, config.outlier_neighbours, config.outlier_std_ratio)[0]
+            for c in deskewed]
         clouds = [c[keep] for c, keep in zip(deskewed, outliers_kept, strict=True)]
         centres = np.array([c.mean(axis=0) for c in clouds])
         clouds = [c - centre for c, centre in zip(clouds, centres, strict=True)]
@@ -355,16 +356,36 @@ def _frame_velocities(poses: FloatArray, centres: FloatArray, times: FloatArray,
     return velocity
 
 
-def _inliers(xyz: FloatArray, neighbours: int, std_ratio: float) -> npt.NDArray[np.int64]:
-    """Indices of the points that pass statistical outlier removal (Open3D's)."""
+def _neighbour_distances(xyz: FloatArray, neighbours: int) -> FloatArray | None:
+    """Each point's mean distance to its ``neighbours`` nearest points, itself among them
+    (as Open3D's statistical outlier removal counts), or None with too few points."""
     import open3d as o3d  # noqa: PLC0415 (a second to import: only where models are built)
 
     neighbours = min(neighbours, len(xyz) - 1)
     if neighbours < 2:
-        return np.arange(len(xyz))
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz))
-    _, index = cloud.remove_statistical_outlier(neighbours, std_ratio)
-    return np.asarray(index, np.int64)
+        return None
+    points = o3d.core.Tensor(np.ascontiguousarray(xyz))
+    search = o3d.core.nns.NearestNeighborSearch(points)
+    search.knn_index()
+    _, squared = search.knn_search(points, neighbours)
+    return np.sqrt(squared.numpy()).mean(axis=1)
+
+
+def _inliers(xyz: FloatArray, neighbours: int, *std_ratios: float,
+             ) -> tuple[npt.NDArray[np.int64], ...]:
+    """Indices of the points that pass statistical outlier removal at each of ``std_ratios``:
+    a mean neighbour distance under the cloud's mean plus that many standard deviations.
+
+    Open3D's ``remove_statistical_outlier`` gives the same points (checked on whole truck
+    models), but searches the neighbours again for each ratio: the merged model asks two,
+    and its search is a quarter of a truck's reconstruction.
+    """
+    distances = _neighbour_distances(xyz, neighbours)
+    if distances is None:
+        return tuple(np.arange(len(xyz)) for _ in std_ratios)
+    mean, spread = distances.mean(), distances.std(ddof=1)
+    return tuple(np.flatnonzero((distances > 0) & (distances < mean + ratio * spread))
+                 for ratio in std_ratios)
 
 
 def _merge(clouds: Sequence[FloatArray], poses: FloatArray, origin: FloatArray,
@@ -386,8 +407,9 @@ def _clean(xyz: FloatArray, sources: npt.NDArray[np.int32], config: Reconstructi
     off the ends (a box truck came out 0.23 m long at 4 sigma).
     """
     xyz, sources = _voxel_first(xyz, sources, config.voxel_m)
-    outline = xyz[_inliers(xyz, config.outlier_neighbours, config.outlier_std_ratio)]
-    keep = _inliers(xyz, config.outlier_neighbours, config.final_std_ratio)
+    strict, keep = _inliers(xyz, config.outlier_neighbours, config.outlier_std_ratio,
+                            config.final_std_ratio)
+    outline = xyz[strict]
     return xyz[keep], sources[keep], outline
 
 
