@@ -197,10 +197,10 @@ def detect_axles(points: npt.ArrayLike, *, near: int,
         if bottom <= config.contact_m:
             run = _run(envelope, k, bottom + config.contact_band_m, contact_reach)
         elif bottom <= config.max_floor_m:
-            run = _run(filled, k, bottom + config.floor_band_m, floor_reach)
-            length = (run[1] - run[0] + 1) * config.bin_m
-            if not config.floor_width_m[0] <= length <= config.floor_width_m[1]:
+            found = _floor(filled, k, bottom, floor_reach, config)
+            if found is None:
                 continue
+            run = found
         else:
             continue
         wheels.append((bottom, *_contact(xyz, x0 + (run[0] + run[1] + 1) / 2 * config.bin_m,
@@ -211,6 +211,24 @@ def detect_axles(points: npt.ArrayLike, *, near: int,
             kept.append(wheel)
     kept.sort(key=lambda wheel: -wheel[1])
     return Axles(tuple(w[1] for w in kept), tuple(w[2] for w in kept))
+
+
+def _floor(filled: FloatArray, k: int, bottom: float, reach: int, config: AxleConfig,
+           ) -> tuple[int, int] | None:
+    """The floor around valley ``k`` as long as a tyre's chord, or None.
+
+    Within ``floor_band_m`` of its bottom first; a floor that runs on past a chord there
+    may be the two wheels of a tandem with low chassis parts between them, and within the
+    tighter ``contact_band_m`` it is the one wheel's own.
+    """
+    for band in (config.floor_band_m, config.contact_band_m):
+        run = _run(filled, k, bottom + band, reach)
+        length = (run[1] - run[0] + 1) * config.bin_m
+        if config.floor_width_m[0] <= length <= config.floor_width_m[1]:
+            return run
+        if length < config.floor_width_m[0]:
+            return None
+    return None
 
 
 def _run(envelope: FloatArray, k: int, limit: float, reach: int) -> tuple[int, int]:

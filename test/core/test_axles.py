@@ -123,6 +123,17 @@ def test_a_floor_as_long_as_a_tyre_is_a_wheel_but_landing_gear_and_a_skirt_are_n
                                atol=0.05)
 
 
+def test_a_tandem_whose_floors_a_low_chassis_part_joins_is_two_wheels() -> None:
+    # As under a concrete mixer: neither wheel's bottom seen, and between them a part low
+    # enough that the loose floor band runs over both (2.1 m, no tyre's chord).
+    body = box((-6.0, 6.0), (-1.25, 1.25), (1.1, 3.5))
+    floors = [w[w[:, 2] > 0.2] for w in (wheel(-2.5, 0.5), wheel(-3.8, 0.5))]
+    chassis = box((-3.45, -2.85), (-1.25, 1.25), (0.38, 1.1))
+    points = np.concatenate([body, wheel(4.5, 0.5), *floors, chassis])
+    np.testing.assert_allclose(detect_axles(points, near=-1).positions_m, [4.5, -2.5, -3.8],
+                               atol=0.05)
+
+
 def test_dual_tyres_show_as_a_contact_wide_across_the_vehicle() -> None:
     body = box((-6.0, 6.0), (-1.25, 1.25), (1.1, 3.5))
     # The tread of two tyres side by side where they meet the road, 0.6 m across.
