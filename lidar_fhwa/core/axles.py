@@ -217,18 +217,24 @@ def _floor(filled: FloatArray, k: int, bottom: float, reach: int, config: AxleCo
            ) -> tuple[int, int] | None:
     """The floor around valley ``k`` as long as a tyre's chord, or None.
 
-    Within ``floor_band_m`` of its bottom first; a floor that runs on past a chord there
-    may be the two wheels of a tandem with low chassis parts between them, and within the
-    tighter ``contact_band_m`` it is the one wheel's own.
+    Within ``floor_band_m`` of its bottom first. A floor that runs on past a chord there may
+    be the two wheels of a tandem with low chassis parts between them: within the tighter
+    ``contact_band_m`` it is one wheel's own, if beside one of its ends the envelope rises
+    past the loose band within a chord's least length (the tyre's outer edge, up to the
+    body). A bus's belly, as low, stays low there.
     """
-    for band in (config.floor_band_m, config.contact_band_m):
-        run = _run(filled, k, bottom + band, reach)
-        length = (run[1] - run[0] + 1) * config.bin_m
-        if config.floor_width_m[0] <= length <= config.floor_width_m[1]:
-            return run
-        if length < config.floor_width_m[0]:
-            return None
-    return None
+    run = _run(filled, k, bottom + config.floor_band_m, reach)
+    length = (run[1] - run[0] + 1) * config.bin_m
+    if length <= config.floor_width_m[1]:
+        return run if length >= config.floor_width_m[0] else None
+    run = _run(filled, k, bottom + config.contact_band_m, reach)
+    length = (run[1] - run[0] + 1) * config.bin_m
+    if not config.floor_width_m[0] <= length <= config.floor_width_m[1]:
+        return None
+    beside = round(config.floor_width_m[0] / config.bin_m)
+    edges = (filled[max(run[0] - beside, 0):run[0]], filled[run[1] + 1:run[1] + 1 + beside])
+    rises = any(len(e) and e.max() > bottom + config.floor_band_m for e in edges)
+    return run if rises else None
 
 
 def _run(envelope: FloatArray, k: int, limit: float, reach: int) -> tuple[int, int]:

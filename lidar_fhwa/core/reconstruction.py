@@ -129,6 +129,9 @@ class VehiclePass:
         pass_time_ns: When the vehicle's centre crossed road x = 0 [ns].
         direction: +1 or -1 along road x.
         lateral_offset_m: Mean road y of the vehicle's centre [m].
+        centres_m: (len(frames), 2) road x-y of the tracker's full box at each frame, or
+            None: then the mean velocity alone guesses how far the vehicle moved between
+            frames, which for one that stops and starts is off by metres.
 
     """
 
@@ -138,6 +141,7 @@ class VehiclePass:
     pass_time_ns: int
     direction: int
     lateral_offset_m: float
+    centres_m: FloatArray | None = field(default=None, repr=False)
 
 
 @dataclass(frozen=True)
@@ -221,10 +225,16 @@ def reconstruct(vehicle_pass: VehiclePass,
     """Register a pass's frames into one model in the vehicle frame.
 
     Raises:
-        ReconstructionError: If no frame of the pass has enough points.
+        ReconstructionError: If no frame of the pass has enough points, or
+            ``centres_m`` is not one x-y a frame.
 
     """
     velocity = np.array([*vehicle_pass.velocity_mps, 0.0])
+    tracked = vehicle_pass.centres_m
+    if tracked is not None and np.shape(tracked) != (len(vehicle_pass.frames), 2):
+        msg = (f'Track {vehicle_pass.track_id}: centres_m must be ({len(vehicle_pass.frames)}, '
+               f'2), one per frame, got shape {np.shape(tracked)}')
+        raise ReconstructionError(msg)
     # 1. The frames with enough points (thinned when the vehicle crawls).
     kept = _usable_frames(vehicle_pass.frames, config)
     if not kept:
@@ -256,9 +266,14 @@ def reconstruct(vehicle_pass: VehiclePass,
         wheels = [_wheel_zone(c, keep, config.wheel_zone_m) - centre for c, keep, centre
                   in zip(deskewed, outliers_kept, centres, strict=True)]
         if poses is None:
+            # Where the vehicle was at each frame, as far as the tracker knows: its box's
+            # centre if it handed one over (a queue's stops included), else the mean motion.
+            # (30 frames of a 68 s stop-and-go pass: a 15.8 m truck came out 86 m long.)
+            moved = (velocity * (times - times[reference])[:, None] if tracked is None
+                     else np.column_stack([tracked[kept] - tracked[kept[reference]],
+                                           np.zeros(len(kept))]))
             poses = np.zeros((len(frames), 4))
-            poses[:, :3] = (centres - centres[reference]
-                            + velocity * (times[reference] - times)[:, None])
+            poses[:, :3] = centres - centres[reference] - moved
         # 3. Adjacent frames registered pairwise, with skip edges to bridge a bad one; the
         #    second pass starts close, so it skips the coarse stage.
         sparse = [voxel_downsample(c, config.registration.fine_voxel_m) for c in clouds]

@@ -123,7 +123,8 @@ def observation_msg(track: VehicleTrack, frame_id: str, types: MessageTypes,
                     for i, d in enumerate(track.detections)],
         velocity=Vector3(x=vx, y=vy, z=0.0), pass_time=stamp_msg(track.pass_time_ns),
         direction=track.direction, lateral_offset=track.lateral_offset_m,
-        pass_speed=track.speed_at_pass_mps())
+        pass_speed=track.speed_at_pass_mps(),
+        centres=[Point(x=float(x), y=float(y), z=0.0) for x, y in track.centres_m])
 
 
 def vehicle_pass_of(msg: VehicleObservation) -> VehiclePass:
@@ -131,7 +132,8 @@ def vehicle_pass_of(msg: VehicleObservation) -> VehiclePass:
 
     Raises:
         MessageError: If it has no detection, a direction other than +1 or -1, a non-finite
-            velocity, or detections not strictly oldest first.
+            velocity, detections not strictly oldest first, or centres that are not one
+            finite point per detection (none: the velocity guesses the motion).
         PointCloudError: If a detection's cloud is malformed.
 
     """
@@ -148,13 +150,18 @@ def vehicle_pass_of(msg: VehicleObservation) -> VehiclePass:
         k = late[0]
         raise MessageError(f'observation of track {track} has detections out of order: '
                            f'{k} at {stamps[k]!r} ns after {k - 1} at {stamps[k - 1]!r} ns')
+    centres = np.array([(c.x, c.y) for c in msg.centres], np.float64).reshape(-1, 2)
+    if len(centres) not in (0, len(stamps)) or not np.isfinite(centres).all():
+        raise MessageError(f'observation of track {track} has {len(centres)} centres for '
+                           f'{len(stamps)} detections, or a non-finite one')
     frames = tuple(
         Frame(stamp_ns, to_point_frame(pointcloud2_to_array(d.cloud), stamp_ns=stamp_ns)[0],
               d.header.frame_id or msg.header.frame_id)
         for stamp_ns, d in zip(stamps, msg.detections, strict=True))
     return VehiclePass(track_id=track, frames=frames, velocity_mps=velocity,
                        pass_time_ns=stamp_ns_of(msg.pass_time), direction=int(msg.direction),
-                       lateral_offset_m=float(msg.lateral_offset))
+                       lateral_offset_m=float(msg.lateral_offset),
+                       centres_m=centres if len(centres) else None)
 
 
 def model_msg(model: VehicleModel, frame_id: str, types: MessageTypes, *,

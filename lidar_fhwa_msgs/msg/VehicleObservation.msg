@@ -10,3 +10,5 @@ int8 direction                    # +1 or -1: direction of travel along road x
 float32 lateral_offset            # m, mean road-frame y of the box centre
 float32 pass_speed                # m/s, spot speed along road x at pass_time (line fit of the
                                   # box centre over the frames within 1 s of it)
+geometry_msgs/Point[] centres     # m, road frame: the centre of the tracker's full box at each
+                                  # detection (z 0); how the vehicle moved, stops included

@@ -132,6 +132,13 @@ def test_a_tandem_whose_floors_a_low_chassis_part_joins_is_two_wheels() -> None:
     points = np.concatenate([body, wheel(4.5, 0.5), *floors, chassis])
     np.testing.assert_allclose(detect_axles(points, near=-1).positions_m, [4.5, -2.5, -3.8],
                                atol=0.05)
+    # A bus's belly as low, ridged, is no wheel: measured within the tighter band it breaks
+    # into chord-long pieces, but nothing beside them rises to a tyre's edge.
+    belly = [box((x, x + 0.8), (-1.25, 1.25), (0.3, 1.1)) for x in (0.6, 1.6)]
+    ridges = [box(x, (-1.25, 1.25), (0.45, 1.1)) for x in ((0.0, 0.6), (1.4, 1.6), (2.4, 3.0))]
+    points = np.concatenate([body, wheel(4.5, 0.5), *floors, chassis, *belly, *ridges])
+    np.testing.assert_allclose(detect_axles(points, near=-1).positions_m, [4.5, -2.5, -3.8],
+                               atol=0.05)
 
 
 def test_dual_tyres_show_as_a_contact_wide_across_the_vehicle() -> None:

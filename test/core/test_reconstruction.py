@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from functools import cache
 
@@ -105,9 +106,10 @@ def test_seven_missing_frames_in_any_third_leave_the_length(third: int) -> None:
     assert model.length_m == pytest.approx(full.length_m, abs=0.1)
 
 
-def stopping_car_frames(stop_frames: int) -> tuple[list[Frame], float]:
+def stopping_car_frames(stop_frames: int) -> tuple[list[Frame], float, np.ndarray]:
     """A car at 6 m/s that brakes (3 m/s^2) to stand ``stop_frames`` sweeps beside the sensor,
-    then pulls away (2 m/s^2)."""
+    then pulls away (2 m/s^2); its frames, length, and its centre at each (as a tracker that
+    follows it well reports them)."""
     rng = np.random.default_rng(3)
     shape = draw_class(2, rng)
     lidar, mount = make_lidar('VLP-32C'), MountingPose(height_m=2.2)
@@ -120,7 +122,7 @@ def stopping_car_frames(stop_frames: int) -> tuple[list[Frame], float]:
     xs = -20 + np.concatenate([[0], np.cumsum((speed[1:] + speed[:-1]) / 2 * 0.05)])
     vehicle = Vehicle(0, shape, 6.0, Trajectory(times, xs))
     scene, T = RoadScene([], [vehicle]), mount.T_road_sensor()
-    frames = []
+    frames, centres = [], []
     for sweep in range(int(times[-1] / period)):
         sim = simulate_frame(lidar, mount, scene, sweep_index=sweep, sweep_start_s=sweep * period,
                              stamp_ns=round(sweep * period * 1e9), rng=rng, frame_id='road')
@@ -131,11 +133,12 @@ def stopping_car_frames(stop_frames: int) -> tuple[list[Frame], float]:
         road = xyz @ T[:3, :3].T + T[:3, 3]
         points['x'], points['y'], points['z'] = road.T
         frames.append(Frame(sim.frame.stamp_ns, points, 'road'))
-    return frames, shape.length_m
+        centres.append((np.interp((sweep + 0.5) * period, times, xs), 6.0))
+    return frames, shape.length_m, np.array(centres)
 
 
 def test_a_car_that_stands_for_twenty_frames_keeps_its_length() -> None:
-    frames, length = stopping_car_frames(20)
+    frames, length, _ = stopping_car_frames(20)
     shown = (frames[-1].stamp_ns - frames[0].stamp_ns) * 1e-9
     mean_speed = 30 / shown  # what the tracker's mean over the pass says, roughly
     model = reconstruct(as_pass(frames, mean_speed), ReconstructionConfig(max_frames=80))
@@ -143,6 +146,22 @@ def test_a_car_that_stands_for_twenty_frames_keeps_its_length() -> None:
     # the registrations disagree most.
     assert model.length_m == pytest.approx(length, abs=0.4)
     assert yaw_error_deg(model, 1) < 0.5
+
+
+def test_a_vehicle_that_stops_is_laid_out_where_the_tracker_saw_it() -> None:
+    # Thinned to 30 frames over the whole stop, the frames lie seconds apart, and the mean
+    # speed puts the car metres from where it stood: the tracker's box centres do not.
+    frames, length, centres = stopping_car_frames(40)
+    shown = (frames[-1].stamp_ns - frames[0].stamp_ns) * 1e-9
+    mean_speed = 30 / shown
+    guessed = reconstruct(as_pass(frames, mean_speed))
+    tracked = reconstruct(dataclasses.replace(as_pass(frames, mean_speed), centres_m=centres))
+    assert abs(tracked.length_m - length) < 0.4
+    assert abs(tracked.length_m - length) < abs(guessed.length_m - length)
+    print(f'length error {tracked.length_m - length:+.2f} m with the centres, '
+          f'{guessed.length_m - length:+.2f} m with the mean speed')
+    with pytest.raises(ReconstructionError, match=r'centres_m must be \(\d+, 2\)'):
+        reconstruct(dataclasses.replace(as_pass(frames, mean_speed), centres_m=centres[1:]))
 
 
 def test_a_two_frame_track_gives_a_model_with_one_edge() -> None:

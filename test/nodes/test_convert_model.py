@@ -58,6 +58,11 @@ def test_an_observation_comes_back_as_the_pass_it_was_made_from(sedan) -> None:
     assert vehicle_pass.velocity_mps == pytest.approx((truth.direction * truth.speed_mps, 0.0))
     assert vehicle_pass.lateral_offset_m == pytest.approx(truth.lateral_m, abs=1e-5)
     assert vehicle_pass.pass_time_ns == stamp_ns_of(msg.pass_time)
+    # The tracker's box centre at each detection: how the vehicle moved, frame by frame.
+    assert vehicle_pass.centres_m.shape == (len(sedan.frames), 2)
+    np.testing.assert_allclose(vehicle_pass.centres_m[:, 1], truth.lateral_m, atol=1e-6)
+    steps = np.diff(vehicle_pass.centres_m[:, 0])
+    assert np.all(steps * truth.direction > 0)
 
 
 @pytest.mark.parametrize(('change', 'message'), [
@@ -66,6 +71,8 @@ def test_an_observation_comes_back_as_the_pass_it_was_made_from(sedan) -> None:
     (lambda m: setattr(m.velocity, 'x', math.nan), 'has velocity'),
     (lambda m: setattr(m, 'detections', m.detections[::-1]),
      'has detections out of order: 1 at 3500000000 ns after 0 at 3600000000 ns'),
+    (lambda m: setattr(m, 'centres', m.centres[:-1]), 'has 36 centres for 37 detections'),
+    (lambda m: setattr(m.centres[2], 'x', math.inf), 'has 37 centres for 37 detections, or a'),
 ])
 def test_a_malformed_observation_is_refused_naming_its_fault(sedan, change, message) -> None:
     msg = simulated_observation(sedan, track_id=5)
