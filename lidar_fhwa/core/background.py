@@ -557,7 +557,7 @@ class BackgroundModel:
         self._pending, self._pending_s = [], 0.0
         turn, self._turn = self._turn, (self._turn + 1) % cfg.row_turns
         elapsed_s, self._since_turn_s[turn] = float(self._since_turn_s[turn]), 0.0
-        rows, columns = self._turn_rows(turn), cfg.azimuth_columns
+        rows, columns = slice(turn, None, cfg.row_turns), cfg.azimuth_columns
         part = _PartOfGrid(rows, cfg.rows, columns)
         scanned = np.logical_or.reduce([scanned for *_, scanned in pending])
         still = part.of(np.logical_or.reduce([cells for _, cells, _ in pending])) | ~scanned
@@ -611,9 +611,6 @@ class BackgroundModel:
         observations += ~still
         # 4. The tolerances and far limits for the next foreground test.
         self._refresh(rows)
-
-    def _turn_rows(self, turn: int) -> slice:
-        return slice(turn, None, self.config.row_turns)
 
     def _assign_modes(self, cell: npt.NDArray[np.int64], range_m: FloatArray,
                       ) -> npt.NDArray[np.int64]:
