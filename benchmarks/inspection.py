@@ -84,7 +84,8 @@ def run_pass(job: tuple[str, CarriageSpec, int, float]) -> Outcome:
     try:
         model = reconstruct_inspection_pass(inspection, speed_error=speed_error)
         start = time.process_time()
-        m = inspect_carriage(model.points, near=inspection.near)
+        m = inspect_carriage(model.points, near=inspection.near,
+                             motion_residual_m=model.motion_residual_m)
         spent = time.process_time() - start
     except CoreError as error:
         return Outcome(label, spec.open_top, nan, None, math.nan, True, (), str(error),

@@ -38,8 +38,10 @@
     review_hausdorff_m: 0.5          # review when the Hausdorff distance exceeds this (paper)
     review_mae_m: 0.1                # ... or the mean absolute error this [m]
     review_disagreement_m: 0.05      # ... or two estimates of the rear edge differ more [m]
-    review_width_m: [2.3, 2.7]       # ... or the width is outside this range [m]: a tall
-                                     # roof's far edge is seen sparsely, at grazing angles
+    review_width_m: [2.3, 2.7]       # ... or the width is outside this range [m]: a truck
+                                     # is 2.44-2.6 m wide by law
+    review_motion_m: 0.05            # ... or the model's frames stray this far from driving
+                                     # at constant acceleration [m]: one slid along a flat side
     seed: 0                          # RANSAC and EM seed: the same model, the same result
     # Oversize alarms:
     size_limits_file: ""             # "" = the shipped config/size_limits.yaml

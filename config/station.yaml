@@ -15,6 +15,15 @@ tracking:
     # The object-type network learnt roadside VLP-32C views; an inspection lane carries
     # trucks only, so every track goes on.
     object_type_model: ""
+reconstruction:
+  ros__parameters:
+    # The dual-HAP frames are dense and the trucks crawl: fewer frames, a finer voxel, and
+    # registrations that see the edges (lidar_fhwa.sim.inspection_passes.STATION_RECONSTRUCTION
+    # is the same; README, Inspection station).
+    max_frames: 15
+    voxel_m: 0.02
+    max_source_points: 3000
+    registration: {fine_voxel_m: 0.04}
 inspection:
   ros__parameters:
     frame_id: station

@@ -12,7 +12,7 @@ nodes:
     params: [config/tracking.yaml, config/station.yaml]
   - name: reconstruction
     entry: lidar_fhwa.nodes.reconstruction
-    params: [config/reconstruction.yaml]
+    params: [config/reconstruction.yaml, config/station.yaml]
     stop_timeout_s: 300
   - name: inspection
     entry: lidar_fhwa.nodes.inspection

@@ -87,6 +87,8 @@ class InspectionConfig:
             little of it is left the far edge found lies inside the roof (a 3.7 m tall box
             measured 0.2 m narrow). Trucks are 2.44-2.6 m wide by law; a wider one is worth
             a look anyway.
+        review_motion_m: ... or the model's registered motion strays this far from a
+            constant acceleration [m] (``motion_residual_m`` of ``inspect_carriage``).
         seed: Seed of RANSAC and EM, so a model always gives the same measurement.
 
     """
@@ -125,6 +127,7 @@ class InspectionConfig:
     review_mae_m: float = 0.1
     review_disagreement_m: float = 0.05
     review_width_m: tuple[float, float] = (2.3, 2.7)
+    review_motion_m: float = 0.05
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -167,6 +170,7 @@ class InspectionConfig:
             'review_mae_m': self.review_mae_m > 0,
             'review_disagreement_m': self.review_disagreement_m > 0,
             'review_width_m': 0 < self.review_width_m[0] < self.review_width_m[1],
+            'review_motion_m': self.review_motion_m > 0,
             'seed': is_whole(self.seed) and self.seed >= 0,
         })
 
@@ -193,7 +197,7 @@ class CarriageMeasurement:
         mae_m: Mean absolute distance of the carriage points from it [m].
         needs_review: A person should check this measurement (``review_reasons``).
         review_reasons: Why: 'hausdorff', 'mae', 'width', 'top_unseen', 'far_side_unseen',
-            'rear', 'floor_unseen', 'no_cab_gap'.
+            'rear', 'floor_unseen', 'no_cab_gap', 'motion'.
         open_top: Walls without a roof.
         points_used: Model points the measurement rests on (after outlier removal).
         dust_removed: Points the outlier removal took out.
@@ -233,7 +237,8 @@ class _Box:
 
 def inspect_carriage(points: npt.ArrayLike,
                      config: InspectionConfig = InspectionConfig(),  # noqa: B008
-                     *, near: int | None = None) -> CarriageMeasurement:
+                     *, near: int | None = None, motion_residual_m: float = 0.0,
+                     ) -> CarriageMeasurement:
     """Measure the carriage of a vehicle model (see the module docstring for the steps).
 
     Args:
@@ -241,6 +246,9 @@ def inspect_carriage(points: npt.ArrayLike,
         config: Measurement settings.
         near: The sign of vehicle-frame y on the side facing the sensors, where known (the
             station's sensors stand on its right: ``-direction``); None guesses it.
+        motion_residual_m: The model's ``VehicleModel.motion_residual_m``: over
+            ``review_motion_m``, its frames were registered out of place along the carriage,
+            and the length is not to be trusted.
 
     Raises:
         InspectionError: If the points are not (N, 3) and finite, too few, or hold no
@@ -261,7 +269,7 @@ def inspect_carriage(points: npt.ArrayLike,
     # 1. Thinned to even density, then dust out.
     thin = voxel_thin(xyz, config.voxel_m)
     clean = remove_dust(thin, config.dust_neighbours, config.dust_mad_ratio)
-    reasons: list[str] = []
+    reasons = ['motion'] if motion_residual_m > config.review_motion_m else []
     # 2. The carriage apart from the cab; ``near`` is the sign of y of the side the sensors see.
     # On the model's own points: thinned, the side band holds too few a bin to find a gap.
     rear_x, front_x, near, gap = segment_carriage(xyz, config, near)
@@ -396,12 +404,15 @@ def segment_carriage(xyz: FloatArray, config: InspectionConfig, near: int | None
     dense_front = int(np.flatnonzero(dense)[-1]) + window - 1 if dense.any() else len(counts) - 1
     last = dense_front - round(config.min_cab_m / config.bin_m)
     first = dense_front - round(config.max_cab_m / config.bin_m)
-    # The longest sparse run ending in that stretch: the cab's own side may hold short ones.
+    # The emptiest sparse run ending in that stretch, the longest of equals: the cab's own
+    # side may hold short ones, and a wall that the cab hides from the upper sensor thins
+    # over half a metre (4 points a bin where the gap held 0 or 1, and the wall 14).
     edges = np.flatnonzero(np.diff(np.r_[0, sparse.astype(np.int8), 0]))
-    runs = [(stop - start, start) for start, stop in zip(edges[::2], edges[1::2], strict=True)
+    runs = [(float(counts[start:stop].mean()), start - stop, start)
+            for start, stop in zip(edges[::2], edges[1::2], strict=True)
             if stop - start >= round(config.cab_gap_m / config.bin_m) and first <= stop <= last]
     gap = bool(runs)
-    start = max(runs)[1] if gap else len(counts)
+    start = min(runs)[2] if gap else len(counts)
     front = x0 + float(start) * config.bin_m
     if front - x0 < config.min_length_m:
         msg = (f'the side wall found between {low} and {high} m is {front - x0:.2f} m long, '
@@ -685,11 +696,7 @@ def _fit_box(smooth: FloatArray, normals: FloatArray, near: int,
         top = wall_top
     # The far side's outer face is never seen; the top's far edge is.
     far = smooth[up & (-near * (y - y_near) > 1.0)]
-    if len(far) >= 20:
-        y_far = half_density_edge(far[:, 1], outward=-near)
-    else:
-        reasons.append('far_side_unseen')
-        y_far = math.nan
+    y_far = half_density_edge(far[:, 1], outward=-near) if len(far) >= 20 else math.nan
     # The floor's underside: the side wall's lower edge (slice by slice: a wheel or skirt
     # below it spoils a few), then the underside's plane around it where seen from below.
     # On the plane by position, whatever the normal: where the face meets the underside
@@ -711,6 +718,17 @@ def _fit_box(smooth: FloatArray, normals: FloatArray, near: int,
     if math.isnan(rear) or abs(rear - edge) > config.review_disagreement_m:
         reasons.append('rear')
         rear = edge if math.isnan(rear) else rear
+    # The rear face spans the whole width, and shows its far edge once the truck is past. A
+    # tall roof's far edge hides: the sensors see it only far along the lane and sparsely,
+    # and the edge found lies inside (a 3.7 m tall box measured 0.12-0.2 m narrow).
+    back = smooth[(nx > 0.9) & (np.abs(x - rear) < 0.03)
+                  & (z > (floor if math.isfinite(floor) else 0) + 0.05) & (z < top - 0.05)]
+    if len(back) >= 50:
+        y_back = half_density_edge(back[:, 1], outward=-near)
+        if not math.isfinite(y_far) or -near * (y_back - y_far) > 0:
+            y_far = y_back
+    if not math.isfinite(y_far):
+        reasons.append('far_side_unseen')
     front = half_density_edge(wall[:, 0], outward=1)
     width = abs(y_far - y_near)
     # Unseen far side: the frame is put half a 2.55 m carriage in from the near side.

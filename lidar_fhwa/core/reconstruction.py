@@ -51,6 +51,10 @@ class ReconstructionConfig:
         registration: Pairwise registration of two frames, coarse to fine. The fine voxel
             is 0.1 m, not the registration's own 0.05 m: on simulated passes it was as
             accurate and twice as fast (benchmarks/reconstruction.py).
+        max_source_points: Points of the moving frame a registration uses at most (evenly
+            strided): the E-step's cost grows with them. The station's dense frames want
+            more (``config/station.yaml``): a side wall's end and the wheels are all that fix
+            the slide along it, and 1000 of 10 000 points held too few of them.
         skip_edges: Each frame is also registered to the frames this many ahead (2, 3 ...):
             the pose graph then bridges a frame that registered badly.
         min_edge_fitness: A registration with a smaller inlier share is left out of the
@@ -83,6 +87,7 @@ class ReconstructionConfig:
     wheel_zone_m: float = 1.2
     registration: RegistrationConfig = field(
         default_factory=lambda: RegistrationConfig(fine_voxel_m=0.1))
+    max_source_points: int = 1000
     skip_edges: tuple[int, ...] = ()
     min_edge_fitness: float = 0.3
     prior_speed_sigma_mps: float = 3.0
@@ -104,6 +109,8 @@ class ReconstructionConfig:
             'voxel_m': 0 < self.voxel_m <= 1,
             'final_std_ratio': self.final_std_ratio > 0,
             'wheel_zone_m': self.wheel_zone_m >= 0,
+            'max_source_points': is_whole(self.max_source_points)
+            and self.max_source_points >= 10,
             'skip_edges': all(is_whole(k) and k >= 2 for k in self.skip_edges),
             'min_edge_fitness': 0 <= self.min_edge_fitness < 1,
             'prior_speed_sigma_mps': self.prior_speed_sigma_mps > 0,
@@ -195,8 +202,30 @@ class VehicleModel:
 
     @property
     def rmse_m(self) -> float:
-        """Mean inlier RMSE over the pose-graph edges [m] (0 for a one-frame model)."""
+        """Mean inlier RMSE over the pose-graph edges [m] (0 for a one-frame model).
+
+        A registration that slid along a flat side has a small RMSE all the same: see
+        ``motion_residual_m``.
+        """
         return float(self.edge_rmse.mean()) if self.edge_rmse.size else 0.0
+
+    @property
+    def motion_residual_m(self) -> float:
+        """How far the registered track strays from driving at constant acceleration: the
+        largest distance of a frame's position (the vehicle origin on the road) from a
+        quadratic in time fitted to all of them [m]; 0 with three frames or fewer.
+
+        A vehicle does not jump. Registrations that slid along a closed box's flat side
+        left a 0.32 m step between two frames, and a box measured that much long; on the
+        station passes that registered well it was under 0.015 m.
+        """
+        if self.frames_used <= 3:
+            return 0.0
+        times = (self.frame_stamps_ns - self.frame_stamps_ns[0]) * 1e-9
+        positions = np.linalg.inv(self.frame_poses)[:, :2, 3]
+        fitted = np.polynomial.polynomial.polyfit(times, positions, 2)
+        offsets = positions - np.polynomial.polynomial.polyval(times, fitted).T
+        return float(np.linalg.norm(offsets, axis=1).max())
 
 
 def yaw_pose(yaw_rad: float, translation: Sequence[float]) -> FloatArray:
@@ -476,7 +505,7 @@ def _register(i: int, j: int, clouds: Sequence[FloatArray], centres: FloatArray,
     guess = _matrix(_between(poses[i:i + 1], poses[j:j + 1])[0])
     # The E-step's cost grows with the source; every target point stays, so the mixture
     # keeps the whole surface.
-    source = clouds[j][::max(1, len(clouds[j]) // MAX_SOURCE_POINTS)]
+    source = clouds[j][::max(1, len(clouds[j]) // config.max_source_points)]
     try:
         if refining:
             result = filterreg(source=source, target=clouds[i], init=guess,
@@ -506,8 +535,6 @@ def _register(i: int, j: int, clouds: Sequence[FloatArray], centres: FloatArray,
 
 EFFECTIVE_POINTS = 20.0
 """Independent points a registration is worth, whatever its size: a guess, kept in one place."""
-MAX_SOURCE_POINTS = 1000
-"""Source points a registration uses at most (evenly strided)."""
 VIEW_CHANGE_M = 3.0
 """How far apart two views may be before their registration is trusted much less [m]."""
 MIN_POINT_NOISE_M = 0.01

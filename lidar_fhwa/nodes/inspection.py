@@ -95,7 +95,8 @@ class InspectionNode(StageNode):
         try:
             model = model_of(msg)
             near = near_side(model.lateral_offset_m - self._sensor_y_m, model.direction)
-            measurement = inspect_carriage(model.points, self._config, near=near)
+            measurement = inspect_carriage(model.points, self._config, near=near,
+                                           motion_residual_m=model.motion_residual_m)
             corner = point_at_pass_time(
                 measurement.rear_corner, frame_stamps_ns=model.frame_stamps_ns,
                 frame_poses=model.frame_poses, pass_time_ns=model.pass_time_ns)

@@ -52,6 +52,10 @@ CASES = {
                           PassOptions(speed_mps=5.0, sensors=('upper',))),
     'lower_sensor_only': (PAPER_VEHICLES['paper_2'],
                           PassOptions(speed_mps=5.0, sensors=('lower',))),
+    # A roof 3.9 m up: the upper sensor sees its far edge only far along the lane.
+    'tall_closed_box': (CarriageSpec(9.8, open_top=False, wall_height_m=2.65,
+                                     floor_height_m=1.22, cab_gap_m=0.3),
+                        PassOptions(speed_mps=3.9)),
     # The cab 5 cm ahead of the carriage: no gap to find between them.
     'cab_flush': (CarriageSpec(6.0, tie_bars_x_m=(3.0,), cab_gap_m=0.05),
                   PassOptions(speed_mps=5.0)),
@@ -123,6 +127,19 @@ def test_a_closed_box_is_measured_and_reported_closed() -> None:
         errors, m.review_reasons)
 
 
+def test_a_tall_box_whose_roof_edge_hides_takes_its_width_from_the_rear_face() -> None:
+    done, m = inspected('tall_closed_box'), measured('tall_closed_box')
+    truth = done.inspection.carriage
+    # What the roof shows of its far edge lies well inside it ...
+    points = done.model.points
+    roof = points[np.abs(points[:, 2] - truth.height_m) < 0.05]
+    far_edge = np.percentile(done.inspection.near * -roof[:, 1], 99.5)
+    assert far_edge < truth.width_m / 2 - 0.1, far_edge
+    # ... the rear face spans the width.
+    assert abs(m.width_m - truth.width_m) <= TOLERANCE_M, m.width_m - truth.width_m
+    assert not m.needs_review, m.review_reasons
+
+
 def test_cargo_heaped_over_the_walls_raises_the_overall_height_not_the_walls() -> None:
     m, truth = measured('cargo_heaped'), inspected('cargo_heaped').inspection.carriage
     assert abs(m.height_m - truth.height_m) <= TOLERANCE_M
@@ -165,6 +182,14 @@ def test_a_carriage_measured_more_than_10_cm_wrong_is_flagged_for_review() -> No
     m = measured('cab_flush')
     assert m.needs_review
     assert 'no_cab_gap' in m.review_reasons
+
+
+def test_a_model_whose_registered_motion_jumps_is_flagged_for_review() -> None:
+    done = inspected('closed_box')
+    assert done.model.motion_residual_m < InspectionConfig().review_motion_m
+    m = inspect_carriage(done.model.points, near=done.inspection.near, motion_residual_m=0.3)
+    assert 'motion' in m.review_reasons
+    assert m.needs_review
 
 
 def test_a_model_with_a_misregistered_rear_is_flagged_for_review() -> None:

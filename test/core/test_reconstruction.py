@@ -84,6 +84,19 @@ def test_each_frame_pose_maps_its_road_points_onto_the_model() -> None:
     assert np.median(distance) < 0.05
 
 
+def test_a_registration_that_slid_shows_as_a_step_in_the_registered_motion() -> None:
+    model = box_truck_model()
+    # The truck drove at a constant speed, and its frames were registered so.
+    assert model.motion_residual_m < 0.02
+    poses = model.frame_poses.copy()
+    # The last third of the frames 0.3 m further back along the truck, as when a flat side
+    # left their registration free to slide.
+    third = 2 * len(poses) // 3
+    poses[third:] = np.array([[1.0, 0, 0, -0.3], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+                             ) @ poses[third:]
+    assert dataclasses.replace(model, frame_poses=poses).motion_residual_m > 0.05
+
+
 def test_a_tractor_trailer_keeps_its_length_its_wheel_bottoms_and_its_top() -> None:
     sim = simulated(9, 1)
     model = reconstruct(as_pass(sim.frames, 1.1 * sim.truth.speed_mps, sim.truth.direction))

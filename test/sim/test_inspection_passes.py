@@ -4,13 +4,16 @@ Livox HAPs see of them."""
 from __future__ import annotations
 
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from lidar_fhwa.sim.errors import SimConfigError
 from lidar_fhwa.sim.inspection_passes import (
     PAPER_VEHICLES,
+    STATION_RECONSTRUCTION,
     CarriageSpec,
     InspectionPass,
     PassOptions,
@@ -128,3 +131,15 @@ def test_bad_options_and_shapes_without_a_carriage_are_refused() -> None:
         CarriageSpec(5.0, tie_bars_x_m=(6.0,))
     with pytest.raises(SimConfigError, match='no carriage'):
         simulate_inspection_pass(passenger_car())
+
+
+def test_the_station_graph_reconstructs_as_the_simulated_passes_do() -> None:
+    """``config/station.yaml`` gives the station's reconstruction node the settings the
+    benchmarks measure carriages with; a change to one must reach the other."""
+    station = Path(__file__).resolve().parents[2] / 'config' / 'station.yaml'
+    params = yaml.safe_load(station.read_text())['reconstruction']['ros__parameters']
+    registration = params.pop('registration')
+    assert params == {k: getattr(STATION_RECONSTRUCTION, k) for k in params}
+    assert registration == {k: getattr(STATION_RECONSTRUCTION.registration, k)
+                            for k in registration}
+    assert params and registration
