@@ -109,8 +109,9 @@ def test_a_wide_carriage_is_measured_and_raises_a_width_alarm(ros, graph_env,
 
 
 def test_a_roadside_model_gives_what_one_side_shows(ros, graph_env) -> None:
-    """A tractor and 53 ft van past a roadside VLP-32C: the length of its van, the width
-    unseen (NaN), the carriage flagged for review, and no length alarm (53 ft is legal)."""
+    """A tractor and 53 ft van past a roadside VLP-32C: the length of its van, its width
+    from the rear face (the far side is never seen), the carriage flagged for review, and no
+    length alarm (53 ft is legal)."""
     from lidar_fhwa_msgs.msg import CarriageInspection, VehicleModel
 
     from lidar_fhwa.core.reconstruction import reconstruct
@@ -133,7 +134,8 @@ def test_a_roadside_model_gives_what_one_side_shows(ros, graph_env) -> None:
         out, _ = node.communicate(timeout=30)
     (result,) = carriages
     assert result.length == pytest.approx(truth.length_m, abs=0.3), out
-    assert np.isnan(result.width) and result.needs_review, out
+    assert result.width == pytest.approx(truth.width_m, abs=0.05), out
+    assert result.needs_review, out
     assert list(result.oversize) == [], out
 
 
