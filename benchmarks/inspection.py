@@ -10,7 +10,8 @@ off (issue 4 measured 1 %), and measured by `inspect_carriage`. Two tables:
 1. ``--passes`` random carriages (open with 0-6 tie bars and often cargo, sometimes heaped over
    the walls, or closed; 4.5-13 m; up to 20 km/h; either direction; dust up to 0.02 echoes
    a ray): the share of passes within +-5 cm for length, width, height and floor height,
-   tie bars all found within +-5 cm, the right-rear top corner within +-8 cm in the station
+   tie bars all found within +-5 cm (and those standing clear of the cargo, where the others
+   lie buried in it: found, and no other), the right-rear top corner within +-8 cm in the station
    frame at the pass time, and how many passes with a true error over 10 cm (length, width,
    height, floor or corner) were flagged ``needs_review``.
 2. The paper's four trucks (its Table 1) measured ``--repeats`` times each (new seed, speed
@@ -57,6 +58,8 @@ class Outcome:
     errors: dict[str, float]
     bars_ok: bool | None
     """All tie bars found within 5 cm (None: the carriage has none)."""
+    seen_bars_ok: bool | None
+    """Those that stand clear of the cargo found within 5 cm, and no other."""
     corner_m: float
     needs_review: bool
     reasons: tuple[str, ...]
@@ -68,6 +71,12 @@ class Outcome:
     def worst_m(self) -> float:
         values = [abs(v) for v in self.errors.values()] + [self.corner_m]
         return math.inf if any(math.isnan(v) for v in values) else max(values)
+
+
+def bars_match(found: tuple[float, ...], truth: tuple[float, ...]) -> bool:
+    """As many bars as the truth, each within 5 cm."""
+    return len(found) == len(truth) and bool(
+        np.all(np.abs(np.subtract(found, truth)) <= TOLERANCE_M))
 
 
 def run_pass(job: tuple[str, CarriageSpec, int, float]) -> Outcome:
@@ -88,17 +97,15 @@ def run_pass(job: tuple[str, CarriageSpec, int, float]) -> Outcome:
                              motion_residual_m=model.motion_residual_m)
         spent = time.process_time() - start
     except CoreError as error:
-        return Outcome(label, spec.open_top, nan, None, math.nan, True, (), str(error),
+        return Outcome(label, spec.open_top, nan, None, None, math.nan, True, (), str(error),
                        math.nan, 0)
     errors = {k: getattr(m, k) - getattr(truth, k) for k in DIMENSIONS}
-    bars_ok = None
-    if truth.tie_bars_x_m:
-        bars_ok = (len(m.tie_bars_x_m) == len(truth.tie_bars_x_m)
-                   and bool(np.all(np.abs(np.subtract(m.tie_bars_x_m, truth.tie_bars_x_m))
-                                   <= TOLERANCE_M)))
+    bars_ok = bars_match(m.tie_bars_x_m, truth.tie_bars_x_m) if truth.tie_bars_x_m else None
+    seen_bars_ok = (bars_match(m.tie_bars_x_m, spec.visible_tie_bars_x_m)
+                    if truth.tie_bars_x_m else None)
     corner = point_at_pass_time(m.rear_corner, frame_stamps_ns=model.frame_stamps_ns,
                                 frame_poses=model.frame_poses, pass_time_ns=model.pass_time_ns)
-    return Outcome(label, spec.open_top, errors, bars_ok,
+    return Outcome(label, spec.open_top, errors, bars_ok, seen_bars_ok,
                    float(np.linalg.norm(corner - inspection.true_rear_corner())),
                    m.needs_review, m.review_reasons, '', spent, len(model.points))
 
@@ -109,19 +116,20 @@ def share(flags: list[bool]) -> str:
 
 def pass_table(outcomes: list[Outcome]) -> None:
     print('| carriages | passes | failed | length | width | height | floor | tie bars | '
-          'rear corner | error > 10 cm flagged | flagged |')
-    print('|---|---|---|---|---|---|---|---|---|---|---|')
+          'tie bars clear of the cargo | rear corner | error > 10 cm flagged | flagged |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|---|')
     for name, group in (('open', [o for o in outcomes if o.open_top]),
                         ('closed', [o for o in outcomes if not o.open_top]),
                         ('all', outcomes)):
         done = [o for o in group if not o.failed]
         within = [share([abs(o.errors[k]) <= TOLERANCE_M for o in done]) for k in DIMENSIONS]
         bars = share([bool(o.bars_ok) for o in done if o.bars_ok is not None])
+        seen = share([bool(o.seen_bars_ok) for o in done if o.seen_bars_ok is not None])
         corner = share([o.corner_m <= CORNER_TOLERANCE_M for o in done])
         bad = [o for o in done if o.worst_m > REVIEW_ERROR_M]
         flagged = share([o.needs_review for o in bad])
         print(f'| {name} | {len(group)} | {len(group) - len(done)} | {" | ".join(within)} | '
-              f'{bars} | {corner} | {flagged} | {share([o.needs_review for o in done])} |')
+              f'{bars} | {seen} | {corner} | {flagged} | {share([o.needs_review for o in done])} |')
 
 
 def paper_table(outcomes: list[Outcome]) -> None:

@@ -29,7 +29,8 @@
     mls_radius_m: 0.06               # moving least squares: Gaussian neighbourhood radius [m]
     mls_neighbours: 16               # ... and most neighbours a point
     min_floor_height_m: 0.5          # the floor's underside is higher (side skirts hang lower)
-    roof_share: 0.5                  # a top interior covered over this share is a roof
+    roof_share: 0.5                  # a top interior covered over this share is a roof ...
+    open_inside_m2: 0.5              # ... unless this much of the inside shows below it [m^2]
     tie_bar_depth_m: 0.2             # tie bars lie this deep under the walls' top [m]
     tie_bar_max_width_m: 0.15        # a slender cluster's 5-95 % spread along x and z [m]
     tie_bar_min_span: 0.6            # ... spanning this share of the inner width

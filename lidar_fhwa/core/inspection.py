@@ -72,7 +72,9 @@ class InspectionConfig:
         mls_neighbours: ... and at most this many neighbours a point.
         min_floor_height_m: The floor's underside is higher than this [m]: side skirts hang
             lower on some vans.
-        roof_share: An interior top covered by points over this share is a closed roof.
+        roof_share: An interior top covered by points over this share is a closed roof ...
+        open_inside_m2: ... unless the carriage's inside shows below it over this much
+            ground [m^2]: a roof hides it, a load heaped level with the walls does not.
         tie_bar_depth_m: Tie bars lie within this depth under the top of the walls [m].
         tie_bar_max_width_m: A slender cluster's 5-95 % spread along x and z [m] ...
         tie_bar_min_span: ... and its points span at least this share of the inner width.
@@ -118,6 +120,7 @@ class InspectionConfig:
     mls_neighbours: int = 16
     min_floor_height_m: float = 0.5
     roof_share: float = 0.5
+    open_inside_m2: float = 0.5
     tie_bar_depth_m: float = 0.2
     tie_bar_max_width_m: float = 0.15
     tie_bar_min_span: float = 0.6
@@ -160,6 +163,7 @@ class InspectionConfig:
             'mls_neighbours': is_whole(self.mls_neighbours) and self.mls_neighbours >= 4,
             'min_floor_height_m': self.min_floor_height_m >= 0,
             'roof_share': 0 < self.roof_share < 1,
+            'open_inside_m2': self.open_inside_m2 > 0,
             'tie_bar_depth_m': self.tie_bar_depth_m > 0,
             'tie_bar_max_width_m': self.tie_bar_max_width_m > 0,
             'tie_bar_min_span': 0 < self.tie_bar_min_span <= 1,
@@ -733,13 +737,24 @@ def _fit_box(smooth: FloatArray, normals: FloatArray, near: int,
     width = abs(y_far - y_near)
     # Unseen far side: the frame is put half a 2.55 m carriage in from the near side.
     centre = (y_near + y_far) / 2 if math.isfinite(y_far) else y_near - near * 1.275
-    # Open or closed: a roof covers the top's interior.
-    inner = smooth[up & (np.abs(y - centre) < width / 2 - 0.2) & (x > rear + 0.2)
-                   & (x < front - 0.2)] if math.isfinite(width) else smooth[:0]
-    cells = len(np.unique(np.floor(inner[:, :2] / 0.1).astype(np.int64), axis=0))
-    area = max(front - rear - 0.4, 0.1) * max(width - 0.4, 0.1) / 0.01
-    open_top = cells / area < config.roof_share
+    # Open or closed: a roof covers the top's interior and hides all below it. A load heaped
+    # level with the walls covers the top as well (open carriages of 5-10 m were judged
+    # closed, and their tie bars never searched), but the inside shows around it: the
+    # heap's slopes, the floor, the walls' inner faces.
+    within = ((np.abs(y - centre) < width / 2 - 0.2) & (x > rear + 0.2) & (x < front - 0.2)
+              if math.isfinite(width) else np.zeros(len(smooth), bool))
+    area = max(front - rear - 0.4, 0.1) * max(width - 0.4, 0.1)
+    covered = _area_m2(smooth[within & up]) / area
+    inside = within & (z > (floor if math.isfinite(floor) else config.min_floor_height_m) + 0.15)
+    seen_inside = _area_m2(smooth[inside & (z < top - 0.25)])
+    open_top = covered < config.roof_share or seen_inside >= config.open_inside_m2
     return _Fit(_Box(front - rear, width, floor, top), rear, centre, open_top, reasons)
+
+
+def _area_m2(xyz: FloatArray, cell_m: float = 0.1) -> float:
+    """Ground area the points cover, in cells of ``cell_m`` [m^2]."""
+    cells = np.unique(np.floor(xyz[:, :2] / cell_m).astype(np.int64), axis=0)
+    return len(cells) * cell_m ** 2
 
 
 # --- 7. Tie bars --------------------------------------------------------------------------
@@ -802,10 +817,27 @@ def find_tie_bars(local: FloatArray, box: _Box, config: InspectionConfig,
         x5, x95 = np.percentile(members[:, 0], [5, 95])
         z5, z95 = np.percentile(members[:, 2], [5, 95])
         span = float(np.ptp(members[:, 1])) / (2 * (half - 0.12))
+        x = float(np.median(members[:, 0]))
         if (x95 - x5 <= config.tie_bar_max_width_m and z95 - z5 <= config.tie_bar_max_width_m
-                and span >= config.tie_bar_min_span):
-            bars.append(float(np.median(members[:, 0])))
+                and span >= config.tie_bar_min_span and _stands_alone(bar_layer, x5, x95, z5)):
+            bars.append(x)
     return tuple(sorted(bars))
+
+
+def _stands_alone(layer: FloatArray, x5: float, x95: float, z5: float,
+                  side_m: float = 0.15) -> bool:
+    """Whether the layer holds few points level with a slender cluster for ``side_m`` on
+    both sides of it: a bar stands above what lies beside it.
+
+    Where a load heaped level with the walls begins, its first slice looks slender too (a
+    bar 10 cm from one buried there was reported): beside it lay 0.97 times its own points
+    a metre. A heap's slope rising next to a bar reaches its height only in part (0.27).
+    """
+    x, level = layer[:, 0], layer[:, 2] >= z5 - 0.02
+    own = np.count_nonzero((x >= x5) & (x <= x95)) / max(x95 - x5, 0.02)
+    before = np.count_nonzero(level & (x >= x5 - 0.05 - side_m) & (x < x5 - 0.05)) / side_m
+    after = np.count_nonzero(level & (x > x95 + 0.05) & (x <= x95 + 0.05 + side_m)) / side_m
+    return max(before, after) < 0.5 * own
 
 
 # --- 8. Quality ---------------------------------------------------------------------------

@@ -47,6 +47,8 @@ SEMITRAILER_FROM_M = 9.0
 """Carriages at least this long ride on a semitrailer behind a tractor; shorter ones on a
 straight truck."""
 SENSORS = ('upper', 'lower')
+FLOOR_M = 0.12
+"""Thickness of an open carriage's floor [m]."""
 DUST_MARGIN_M = 0.6
 """Dust echoes this close to the truck's box are kept with its points."""
 STATION_RECONSTRUCTION = ReconstructionConfig(
@@ -118,6 +120,31 @@ class CarriageSpec:
         """Top of the walls above the ground [m]."""
         return self.floor_height_m + self.wall_height_m
 
+    @property
+    def heap_outline_m(self) -> FloatArray:
+        """(4, 2) the cargo heap's side outline, (x from the rear edge, height above the
+        ground) [m]: flat on top over the middle half, sloping to the floor at the ends;
+        empty without cargo."""
+        if not self.open_top or self.cargo_fill <= 0:
+            return np.zeros((0, 2))
+        floor_top = self.floor_height_m + FLOOR_M
+        x0, x1 = self.wall_m + 0.05, self.length_m - self.wall_m - 0.05
+        peak = floor_top + self.cargo_fill * (self.top_m - floor_top)
+        slope = 0.25 * (x1 - x0)
+        return np.array([(x0, floor_top), (x0 + slope, peak), (x1 - slope, peak),
+                         (x1, floor_top)])
+
+    @property
+    def visible_tie_bars_x_m(self) -> tuple[float, ...]:
+        """The tie bars whose underside stands clear of the cargo heap: those a sensor can
+        see, where the others lie buried in it."""
+        outline = self.heap_outline_m
+        if not len(outline):
+            return self.tie_bars_x_m
+        heap = np.interp(self.tie_bars_x_m, outline[:, 0], outline[:, 1], left=0.0, right=0.0)
+        return tuple(x for x, h in zip(self.tie_bars_x_m, heap, strict=True)
+                     if h < self.top_m - self.bar_m)
+
 
 def evenly_spaced_bars(length_m: float, count: int) -> tuple[float, ...]:
     """``count`` tie bars spread evenly between the end walls, from the rear edge [m]."""
@@ -149,7 +176,7 @@ def _carriage_parts(spec: CarriageSpec, front_x: float) -> list[Part]:
     floor, top = spec.floor_height_m, spec.top_m
     if not spec.open_top:
         return [Part('carriage_box', _box((rear, front_x), (-half, half), (floor, top)), 0.6)]
-    floor_top = floor + 0.12
+    floor_top = floor + FLOOR_M
     parts = [
         Part('carriage_floor', _box((rear, front_x), (-half, half), (floor, floor_top)), 0.5),
         Part('carriage_walls', merge_meshes([
@@ -163,12 +190,9 @@ def _carriage_parts(spec: CarriageSpec, front_x: float) -> list[Part]:
             [_box((rear + x - b, rear + x + b), (-half, half), (top - spec.bar_m, top))
              for x in spec.tie_bars_x_m]), 0.55))
     if spec.cargo_fill > 0:
-        x0, x1 = rear + wall + 0.05, front_x - wall - 0.05
-        peak = floor_top + spec.cargo_fill * (top - floor_top)
-        slope = 0.25 * (x1 - x0)
-        parts.append(Part('cargo', prism_mesh(
-            [(x1, floor_top), (x1 - slope, peak), (x0 + slope, peak), (x0, floor_top)],
-            -half + wall + 0.03, half - wall - 0.03), 0.4))
+        outline = [(rear + x, z) for x, z in spec.heap_outline_m[::-1]]
+        parts.append(Part('cargo', prism_mesh(outline, -half + wall + 0.03, half - wall - 0.03),
+                          0.4))
     return parts
 
 

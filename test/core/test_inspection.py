@@ -56,6 +56,10 @@ CASES = {
     'tall_closed_box': (CarriageSpec(9.8, open_top=False, wall_height_m=2.65,
                                      floor_height_m=1.22, cab_gap_m=0.3),
                         PassOptions(speed_mps=3.9)),
+    # A load heaped level with the walls: it covers the top as a roof would.
+    'heaped_level': (CarriageSpec(5.0, wall_height_m=0.95, cargo_fill=0.97,
+                                  tie_bars_x_m=(0.64, 1.3, 2.11, 2.77, 3.45, 4.31)),
+                     PassOptions(speed_mps=5.0)),
     # The cab 5 cm ahead of the carriage: no gap to find between them.
     'cab_flush': (CarriageSpec(6.0, tie_bars_x_m=(3.0,), cab_gap_m=0.05),
                   PassOptions(speed_mps=5.0)),
@@ -148,6 +152,16 @@ def test_cargo_heaped_over_the_walls_raises_the_overall_height_not_the_walls() -
     assert all(min(abs(x - t) for t in truth.tie_bars_x_m) <= TOLERANCE_M
                for x in m.tie_bars_x_m), m.tie_bars_x_m
     assert not m.needs_review, m.review_reasons
+
+
+def test_a_load_level_with_the_walls_leaves_the_carriage_open_and_its_clear_bars_found() -> None:
+    spec = CASES['heaped_level'][0]
+    m = measured('heaped_level')
+    assert m.open_top
+    # The heap buries the four middle bars; the two over its slopes stand clear.
+    assert len(spec.visible_tie_bars_x_m) == 2
+    assert len(m.tie_bars_x_m) == 2, m.tie_bars_x_m
+    assert np.allclose(m.tie_bars_x_m, spec.visible_tie_bars_x_m, atol=TOLERANCE_M)
 
 
 def test_heavy_dust_is_removed_and_does_not_call_for_review() -> None:

@@ -143,3 +143,14 @@ def test_the_station_graph_reconstructs_as_the_simulated_passes_do() -> None:
     assert registration == {k: getattr(STATION_RECONSTRUCTION.registration, k)
                             for k in registration}
     assert params and registration
+
+
+def test_tie_bars_buried_in_the_heap_are_told_from_those_standing_clear() -> None:
+    bars = (0.6, 2.5, 4.4)
+    assert CarriageSpec(5.0, tie_bars_x_m=bars).visible_tie_bars_x_m == bars
+    # Heaped level with the walls over the middle half: the middle bar is inside the load.
+    heaped = CarriageSpec(5.0, tie_bars_x_m=bars, cargo_fill=1.0)
+    assert heaped.visible_tie_bars_x_m == (0.6, 4.4)
+    outline = heaped.heap_outline_m
+    assert outline[1, 1] == pytest.approx(heaped.top_m)
+    assert CarriageSpec(5.0, tie_bars_x_m=bars, cargo_fill=0.5).visible_tie_bars_x_m == bars
