@@ -23,6 +23,7 @@ reconstruction:
     max_frames: 15
     voxel_m: 0.02
     max_source_points: 3000
+    reverse_check_m: 0.1             # each registration run both ways: a box side's slide
     registration: {fine_voxel_m: 0.04}
 inspection:
   ros__parameters:

@@ -22,6 +22,7 @@ from .checks import check_ranges, is_whole
 from .errors import CoreError, ReconstructionError
 from .registration import (
     RegistrationConfig,
+    RegistrationResult,
     filterreg,
     ground_constrained_registration,
     voxel_downsample,
@@ -55,6 +56,11 @@ class ReconstructionConfig:
             strided): the E-step's cost grows with them. The station's dense frames want
             more (``config/station.yaml``): a side wall's end and the wheels are all that fix
             the slide along it, and 1000 of 10 000 points held too few of them.
+        reverse_check_m: Each registration is also run the other way, and an edge whose two
+            directions disagree by more than this along the road [m] is left out, as
+            ambiguous (0: one way only, half the time). The station sets it
+            (``config/station.yaml``): a closed box's rear half, seen before its rear face,
+            registered 0.32 m off one way and 0.01 m the other.
         skip_edges: Each frame is also registered to the frames this many ahead (2, 3 ...):
             the pose graph then bridges a frame that registered badly.
         min_edge_fitness: A registration with a smaller inlier share is left out of the
@@ -88,6 +94,7 @@ class ReconstructionConfig:
     registration: RegistrationConfig = field(
         default_factory=lambda: RegistrationConfig(fine_voxel_m=0.1))
     max_source_points: int = 1000
+    reverse_check_m: float = 0.0
     skip_edges: tuple[int, ...] = ()
     min_edge_fitness: float = 0.3
     prior_speed_sigma_mps: float = 3.0
@@ -111,6 +118,7 @@ class ReconstructionConfig:
             'wheel_zone_m': self.wheel_zone_m >= 0,
             'max_source_points': is_whole(self.max_source_points)
             and self.max_source_points >= 10,
+            'reverse_check_m': self.reverse_check_m >= 0,
             'skip_edges': all(is_whole(k) and k >= 2 for k in self.skip_edges),
             'min_edge_fitness': 0 <= self.min_edge_fitness < 1,
             'prior_speed_sigma_mps': self.prior_speed_sigma_mps > 0,
@@ -498,21 +506,19 @@ def _voxel_first(xyz: FloatArray, sources: npt.NDArray[np.int32], voxel_m: float
 def _register(i: int, j: int, clouds: Sequence[FloatArray], centres: FloatArray,
               poses: FloatArray, refining: bool, config: ReconstructionConfig,
               ) -> _Edge | None:
-    """Frame j registered onto frame i, started from their poses so far; None if it failed.
-
-    Refining, only the fine stage runs: the poses are already close.
+    """Frame j registered onto frame i, started from their poses so far; None if it failed,
+    or if registered the other way it lands elsewhere (``reverse_check_m``).
     """
     guess = _matrix(_between(poses[i:i + 1], poses[j:j + 1])[0])
-    # The E-step's cost grows with the source; every target point stays, so the mixture
-    # keeps the whole surface.
-    source = clouds[j][::max(1, len(clouds[j]) // config.max_source_points)]
     try:
-        if refining:
-            result = filterreg(source=source, target=clouds[i], init=guess,
-                               config=config.registration.fine)
-        else:
-            result = ground_constrained_registration(source=source, target=clouds[i],
-                                                     init=guess, config=config.registration)
+        result = _registered(clouds[j], clouds[i], guess, refining, config)
+        if config.reverse_check_m > 0:
+            # A pair whose only features along the road are the wheels can hold two minima
+            # 0.3 m apart; the two directions then settle in different ones.
+            back = _registered(clouds[i], clouds[j], np.linalg.inv(guess), refining, config)
+            loop = result.T_target_source @ back.T_target_source
+            if float(np.hypot(*loop[:2, 3])) > config.reverse_check_m:
+                return None
     except CoreError:
         return None
     if result.fitness < config.min_edge_fitness:
@@ -531,6 +537,20 @@ def _register(i: int, j: int, clouds: Sequence[FloatArray], centres: FloatArray,
     information *= math.exp(-(moved / VIEW_CHANGE_M) ** 2)
     return _Edge(i, j, _pose_of(result.T_target_source), _sqrt_information(information),
                  result.fitness, result.rmse_m)
+
+
+def _registered(source: FloatArray, target: FloatArray, guess: FloatArray, refining: bool,
+                config: ReconstructionConfig) -> RegistrationResult:
+    """``source`` registered onto ``target``; refining, only the fine stage runs (the poses
+    are already close)."""
+    # The E-step's cost grows with the source; every target point stays, so the mixture
+    # keeps the whole surface.
+    source = source[::max(1, len(source) // config.max_source_points)]
+    if refining:
+        return filterreg(source=source, target=target, init=guess,
+                         config=config.registration.fine)
+    return ground_constrained_registration(source=source, target=target, init=guess,
+                                           config=config.registration)
 
 
 EFFECTIVE_POINTS = 20.0

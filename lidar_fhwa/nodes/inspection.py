@@ -126,11 +126,13 @@ class InspectionNode(StageNode):
         self.alarms.update({a.dimension.removesuffix('_m') for a in alarms})
         over = '; '.join(f'{a.dimension} {a.measured:.2f} > {a.limit:.2f} ({a.profile})'
                          for a in alarms) or 'none'
+        review = (f' (review: {", ".join(measurement.review_reasons)})'
+                  if measurement.needs_review else '')
         self.get_logger().info(
             f'track {track_id}: carriage {measurement.length_m:.2f} x {measurement.width_m:.2f}'
             f' x {measurement.height_m:.2f} m, floor {measurement.floor_height_m:.2f} m, '
             f'{len(measurement.tie_bars_x_m)} tie bars, Hausdorff {measurement.hausdorff_m:.2f}'
-            f' m{" (review)" if measurement.needs_review else ""}; oversize: {over}')
+            f' m{review}; oversize: {over}')
 
     def _publish_diagnostics(self) -> None:
         values = {'models': self.models, 'inspected': self.inspected,

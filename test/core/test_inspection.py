@@ -123,12 +123,10 @@ def test_a_closed_box_is_measured_and_reported_closed() -> None:
     m = measured('closed_box')
     assert not m.open_top
     assert m.tie_bars_x_m == ()
-    assert all(abs(errors[k]) <= TOLERANCE_M for k in ('width_m', 'height_m', 'floor_height_m')), (
-        errors)
-    # The box's flat sides let reconstruction slide the frames that saw them along the box:
-    # the side wall then ends off the rear face, and the length is flagged, not trusted.
-    assert abs(errors['length_m']) <= TOLERANCE_M or 'rear' in m.review_reasons, (
-        errors, m.review_reasons)
+    # The box's flat sides leave its ends and wheels to fix the slide along it: registered
+    # with the station's settings, those are enough.
+    assert all(abs(e) <= TOLERANCE_M for e in errors.values()), errors
+    assert not m.needs_review, m.review_reasons
 
 
 def test_a_tall_box_whose_roof_edge_hides_takes_its_width_from_the_rear_face() -> None:
@@ -196,6 +194,22 @@ def test_a_carriage_measured_more_than_10_cm_wrong_is_flagged_for_review() -> No
     m = measured('cab_flush')
     assert m.needs_review
     assert 'no_cab_gap' in m.review_reasons
+
+
+def test_a_box_whose_rear_half_registers_two_ways_comes_out_its_length() -> None:
+    """A 12.8 m closed box at 2 m/s, turned round. One registration of its rear half, before
+    the rear face is in sight, settles 0.31 m off one way (the wheels hold two minima); run
+    both ways, that edge is left out and the motion prior bridges it."""
+    spec = CarriageSpec(12.77, width_m=2.45, wall_height_m=2.54, floor_height_m=1.22,
+                        open_top=False, cab_height_m=3.28, cab_gap_m=1.22)
+    options = PassOptions(speed_mps=2.04, direction=-1, lane_y_m=-0.16, dust_rate=0.0046)
+    inspection = simulate_inspection_pass(carriage_truck(spec), options, seed=9)
+    model = reconstruct_inspection_pass(inspection)
+    m = inspect_carriage(model.points, near=inspection.near,
+                         motion_residual_m=model.motion_residual_m)
+    assert abs(m.length_m - inspection.carriage.length_m) <= TOLERANCE_M
+    assert model.motion_residual_m < InspectionConfig().review_motion_m
+    assert not m.needs_review, m.review_reasons
 
 
 def test_a_model_whose_registered_motion_jumps_is_flagged_for_review() -> None:
