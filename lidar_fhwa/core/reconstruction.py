@@ -512,6 +512,8 @@ def _register(i: int, j: int, clouds: Sequence[FloatArray], centres: FloatArray,
     guess = _matrix(_between(poses[i:i + 1], poses[j:j + 1])[0])
     try:
         result = _registered(clouds[j], clouds[i], guess, refining, config)
+        if result.fitness < config.min_edge_fitness:
+            return None
         if config.reverse_check_m > 0:
             # A pair whose only features along the road are the wheels can hold two minima
             # 0.3 m apart; the two directions then settle in different ones.
@@ -520,8 +522,6 @@ def _register(i: int, j: int, clouds: Sequence[FloatArray], centres: FloatArray,
             if float(np.hypot(*loop[:2, 3])) > config.reverse_check_m:
                 return None
     except CoreError:
-        return None
-    if result.fitness < config.min_edge_fitness:
         return None
     # Point residuals are far from independent (one surface, one scan pattern), so the raw
     # information over-trusts dense frames: scaled to a per-point mean (each point-to-plane
