@@ -254,6 +254,10 @@ def test_config_values_out_of_range_name_the_field() -> None:
         InspectionConfig(icp_threshold_share=0.0)
     with pytest.raises(ConfigError, match=r'InspectionConfig\.side_band_m'):
         InspectionConfig(side_band_m=(2.0, 1.0))
+    with pytest.raises(ConfigError, match=r'InspectionConfig\.open_inside_m2'):
+        InspectionConfig(open_inside_m2=0.0)
+    with pytest.raises(ConfigError, match=r'InspectionConfig\.review_motion_m'):
+        InspectionConfig(review_motion_m=-1.0)
 
 
 def test_a_point_at_the_pass_time_is_interpolated_between_frame_poses() -> None:
