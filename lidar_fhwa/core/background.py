@@ -443,6 +443,40 @@ class BackgroundModel:
         model._refresh()
         return model
 
+    @staticmethod
+    def site_paths(path: str | Path, sensors: int) -> list[Path]:
+        """The files of a site's ``sensors`` models: ``path`` itself holds the first
+        sensor's (a one-sensor site's file is just that), ``NAME.sensorK.npz`` beside it
+        sensor K's."""
+        first = Path(path)
+        return [first, *(first.with_name(f'{first.stem}.sensor{k}{first.suffix}')
+                          for k in range(1, sensors))]
+
+    @classmethod
+    def load_site(cls, path: str | Path) -> list[BackgroundModel]:
+        """The models :meth:`save_site` wrote, by sensor: ``path`` and the sensor files
+        found beside it.
+
+        Raises:
+            CoreError: As :meth:`load`, for any of the files.
+
+        """
+        models = [cls.load(path)]
+        while (more := cls.site_paths(path, len(models) + 1)[-1]).exists():
+            models.append(cls.load(more))
+        return models
+
+    @classmethod
+    def save_site(cls, models: list[BackgroundModel], path: str | Path) -> None:
+        """Write each sensor's model to its file of :meth:`site_paths`.
+
+        Raises:
+            CoreError: If a file cannot be written.
+
+        """
+        for model, target in zip(models, cls.site_paths(path, len(models)), strict=True):
+            model.save(target)
+
     # -- the steps ----------------------------------------------------------------------------
 
     def _locate(self, points: npt.NDArray[np.void]) -> _Located:

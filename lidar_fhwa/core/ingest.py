@@ -83,9 +83,20 @@ def points_to_road_in_place(
 
 @dataclass(frozen=True)
 class MergedFrame:
+    """Several sensors' frames as one.
+
+    Attributes:
+        stamp_ns: The earliest of the frames' stamps [ns].
+        points: Their points in sensor order, times re-based to ``stamp_ns``.
+        sensors: How many sensors' frames it holds.
+        sensor: (N,) uint8 index of the sensor each point came from.
+
+    """
+
     stamp_ns: int
     points: npt.NDArray[np.void]
     sensors: int
+    sensor: npt.NDArray[np.uint8]
 
 
 class FrameMerger:
@@ -97,8 +108,8 @@ class FrameMerger:
     """
 
     def __init__(self, sensors: int, window_s: float) -> None:
-        if sensors < 1:
-            msg = f'need at least one sensor, got {sensors!r}'
+        if not 1 <= sensors <= 255:
+            msg = f'need 1 to 255 sensors (a uint8 numbers them), got {sensors!r}'
             raise ConfigError(msg)
         if not window_s > 0:
             msg = f'merge window must be > 0 s, got {window_s!r}'
@@ -131,4 +142,6 @@ class FrameMerger:
             part['time'] = (part['time'].astype(np.float64) + (stamp - first_ns) * 1e-9)
             parts.append(part)
         self._pending = [None] * len(self._pending)
-        return MergedFrame(stamp_ns=first_ns, points=np.concatenate(parts), sensors=len(parts))
+        sensor = np.repeat(np.arange(len(parts), dtype=np.uint8), [len(p) for p in parts])
+        return MergedFrame(stamp_ns=first_ns, points=np.concatenate(parts), sensors=len(parts),
+                           sensor=sensor)

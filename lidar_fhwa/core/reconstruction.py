@@ -81,6 +81,8 @@ class ReconstructionConfig:
         robust_scale: Edges whose error is many times this many standard deviations fade
             out (Cauchy weights), so a confidently wrong registration (one wheel matched to
             the next across a gap) cannot bend the whole pass.
+        centre_sigma_m: How far a tracker's box centre strays from the vehicle's true
+            position [m]: the centres are smoothed under ``prior_accel_sigma_mps2`` with it.
 
     """
 
@@ -104,6 +106,7 @@ class ReconstructionConfig:
     max_frames: int = 30
     prior_yaw_sigma_deg: float = 0.2
     robust_scale: float = 3.0
+    centre_sigma_m: float = 0.1
 
     def __post_init__(self) -> None:
         """Check the values once."""
@@ -128,6 +131,7 @@ class ReconstructionConfig:
             'max_frames': is_whole(self.max_frames) and self.max_frames >= 1,
             'prior_yaw_sigma_deg': self.prior_yaw_sigma_deg > 0,
             'robust_scale': self.robust_scale > 0,
+            'centre_sigma_m': self.centre_sigma_m > 0,
         }
         check_ranges(self, checks)
 
@@ -272,6 +276,10 @@ def reconstruct(vehicle_pass: VehiclePass,
         msg = (f'Track {vehicle_pass.track_id}: centres_m must be ({len(vehicle_pass.frames)}, '
                f'2), one per frame, got shape {np.shape(tracked)}')
         raise ReconstructionError(msg)
+    if tracked is not None:
+        all_times = np.array([f.stamp_ns - vehicle_pass.frames[0].stamp_ns
+                              for f in vehicle_pass.frames], np.float64) * 1e-9
+        tracked = _smoothed_track(all_times, np.asarray(tracked, np.float64), config)
     # 1. The frames with enough points (thinned when the vehicle crawls).
     kept = _usable_frames(vehicle_pass.frames, config)
     if not kept:
@@ -371,6 +379,51 @@ def _usable_frames(frames: Sequence[Frame], config: ReconstructionConfig) -> lis
         spread = np.linspace(0, len(kept) - 1, config.max_frames).round().astype(int)
         kept = [kept[k] for k in spread]
     return kept
+
+
+SMOOTHING_ITERATIONS = 8
+"""Reweightings of the track smoothing: the Cauchy weights settle within a few."""
+
+
+def _smoothed_track(times: FloatArray, centres: FloatArray, config: ReconstructionConfig,
+                    ) -> FloatArray:
+    """The tracker's box centres as a smooth, robust track: road x under the acceleration
+    prior, road y on a straight line, Cauchy-weighted against outliers.
+
+    A box centre is placed from whichever end of the vehicle shows, so it strays: for a
+    17 m truck crawling past the station's sensors, by 0.2-0.6 m along the road where an
+    end entered or left the view, and by up to 2 m sideways at the view's edges, where only
+    a corner shows. The prior edges of the pose graph passed those on as motion, and the
+    truck's rear half came out doubled, 0.08 m sideways. Smoothing along x keeps a queue's
+    stops and starts; across, a vehicle in one lane holds its line over the pass.
+    """
+    count = len(times)
+    if count < 3:
+        return centres.copy()
+    # Second differences over the uneven frame times: the acceleration at each inner frame.
+    accel = np.zeros((count - 2, count))
+    for row, k in enumerate(range(1, count - 1)):
+        before, after = max(times[k] - times[k - 1], 1e-3), max(times[k + 1] - times[k], 1e-3)
+        weight = 1.0 / (config.prior_accel_sigma_mps2 * (before + after) / 2)
+        accel[row, k - 1:k + 2] = weight * np.array([1 / before, -1 / before - 1 / after,
+                                                      1 / after])
+    line = np.column_stack([np.ones(count), times - times.mean()])
+    smoothed = np.empty_like(centres)
+    for axis, design in ((0, None), (1, line)):
+        measured = centres[:, axis]
+        weights = np.ones(count)
+        for _ in range(SMOOTHING_ITERATIONS):
+            w = weights / config.centre_sigma_m
+            if design is None:
+                normal = np.diag(w * w) + accel.T @ accel
+                fitted = np.linalg.solve(normal, w * w * measured)
+            else:
+                fitted = design @ np.linalg.lstsq(design * w[:, None], w * measured,
+                                                  rcond=None)[0]
+            residual = (fitted - measured) / (config.centre_sigma_m * config.robust_scale)
+            weights = 1.0 / np.sqrt(1.0 + residual * residual)
+        smoothed[:, axis] = fitted
+    return smoothed
 
 
 def _wheel_zone(xyz: FloatArray, inliers: npt.NDArray[np.int64], height_m: float) -> FloatArray:

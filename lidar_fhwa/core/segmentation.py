@@ -18,7 +18,7 @@ import numpy.typing as npt
 from .background import BackgroundConfig, BackgroundModel
 from .boxes import BoxFitConfig, grown_to_least_size
 from .clustering import ClusteringConfig, Rejected, cluster_points
-from .errors import ConfigError
+from .errors import ConfigError, CoreError
 from .objects import Detection, OrientedBox
 
 
@@ -105,13 +105,33 @@ def inside_boxes(xy: npt.NDArray[np.float64], boxes: Sequence[OrientedBox],
 
 
 class Segmenter:
-    """Background model plus clustering plus boxes, for one sensor."""
+    """Background models plus clustering plus boxes, for the frames of one or more sensors.
+
+    Each sensor has its own background model: a merged frame's points meet the scan surface
+    of the sensor that took them. (Binned on the first sensor's surface, a third of a
+    two-HAP station frame fell outside its elevation bands and a third of each truck's
+    points were lost.)
+    """
 
     def __init__(self, config: SegmentationConfig | None = None,
-                 background: BackgroundModel | None = None) -> None:
-        """Start with ``background`` (a site's saved model) or an empty one."""
+                 backgrounds: Sequence[BackgroundModel] = ()) -> None:
+        """Start with ``backgrounds`` (a site's saved models, by sensor) or empty ones.
+
+        A sensor with no model given starts an empty one at its first frame.
+        """
         self.config = config or SegmentationConfig()
-        self.background = background or BackgroundModel(self.config.background)
+        self.backgrounds = list(backgrounds)
+
+    def background(self, sensor: int) -> BackgroundModel:
+        """The background model of sensor ``sensor``, started empty if it had none."""
+        while len(self.backgrounds) <= sensor:
+            self.backgrounds.append(BackgroundModel(self.config.background))
+        return self.backgrounds[sensor]
+
+    @property
+    def frames_learned(self) -> int:
+        """Frames the least taught of the sensors' background models has learned."""
+        return min((model.frames_learned for model in self.backgrounds), default=0)
 
     def segment(
         self,
@@ -119,6 +139,7 @@ class Segmenter:
         points: npt.NDArray[np.void],
         *,
         T_road_sensor: npt.NDArray[np.float64],
+        sensor: npt.NDArray[np.uint8] | None = None,
         live_boxes: Sequence[OrientedBox] = (),
     ) -> Segmentation:
         """The detections of one frame.
@@ -126,29 +147,40 @@ class Segmenter:
         Args:
             stamp_ns: The frame's stamp [ns].
             points: The frame in the road frame (``POINT_DTYPE``, finite coordinates).
-            T_road_sensor: (4, 4) pose of the sensor in the road frame.
+            T_road_sensor: (4, 4) pose of the sensor in the road frame, or (S, 4, 4) poses
+                of the S sensors of a merged frame.
+            sensor: (N,) index into ``T_road_sensor`` of the sensor each point came from,
+                for a merged frame; None for one sensor.
             live_boxes: Boxes of the live tracks (their latest state): their points do not
                 teach the background, and a cluster inside one is boxed along its heading.
 
         Raises:
-            CoreError: On a malformed point array.
+            CoreError: On a malformed point array, or sensor indices that do not fit the
+                poses.
 
         """
+        poses = np.asarray(T_road_sensor, dtype=np.float64).reshape(-1, 4, 4)
+        if sensor is None:
+            sensor = np.zeros(len(points), dtype=np.uint8)
+        if sensor.shape != (len(points),) or (sensor.size and int(sensor.max()) >= len(poses)):
+            msg = (f'sensor indices of shape {sensor.shape!r} (largest '
+                   f'{int(sensor.max()) if sensor.size else None}) do not fit {len(points)} '
+                   f'points from {len(poses)} sensor pose(s)')
+            raise CoreError(msg)
         xyz = np.empty((len(points), 3))
         for k, axis in enumerate(('x', 'y', 'z')):
             xyz[:, k] = points[axis]
-        in_sensor = (xyz - T_road_sensor[:3, 3]) @ T_road_sensor[:3, :3]
-        # the background reads the sensor-frame coordinates and the ring, nothing else
-        kept = [name for name in ('ring',) if name in (points.dtype.names or ())]
-        at_sensor = np.empty(len(points), dtype=[*((axis, points.dtype[axis]) for axis in 'xyz'),
-                                                 *((name, points.dtype[name]) for name in kept)])
-        for k, axis in enumerate(('x', 'y', 'z')):
-            at_sensor[axis] = in_sensor[:, k]
-        for name in kept:
-            at_sensor[name] = points[name]
         frozen = inside_boxes(xyz[:, :2], live_boxes, self.config.freeze_margin_m)
-        warming_up = self.background.frames_learned < self.config.warmup_frames
-        foreground = self.background.subtract(at_sensor, stamp_ns=stamp_ns, frozen=frozen)
+        warming_up = (min(self.background(k).frames_learned for k in range(len(poses)))
+                      < self.config.warmup_frames)
+        ring = points['ring'] if 'ring' in (points.dtype.names or ()) else None
+        foreground = np.zeros(len(points), dtype=bool)
+        for k, T in enumerate(poses):
+            # Every sensor's model sees every frame, its points or none, so all learn alike.
+            own = np.flatnonzero(sensor == k) if len(poses) > 1 else slice(None)
+            foreground[own] = self.background(k).subtract(
+                _in_sensor_frame(xyz[own], None if ring is None else ring[own], T),
+                stamp_ns=stamp_ns, frozen=frozen[own])
         selected = np.flatnonzero(foreground)
         if warming_up:
             return Segmentation((), int(selected.size), (), warming_up=True)
@@ -159,3 +191,16 @@ class Segmenter:
                       points.take(selected[idx]))  # take: 10x a structured fancy index
             for idx, outline in zip(result.clusters, result.outlines, strict=True))
         return Segmentation(detections, int(selected.size), result.rejected)
+
+
+def _in_sensor_frame(xyz: npt.NDArray[np.float64], ring: npt.NDArray[np.uint16] | None,
+                     T_road_sensor: npt.NDArray[np.float64]) -> npt.NDArray[np.void]:
+    """What the background reads: sensor-frame coordinates and the ring, nothing else."""
+    in_sensor = (xyz - T_road_sensor[:3, 3]) @ T_road_sensor[:3, :3]
+    at_sensor = np.empty(len(xyz), dtype=[('x', '<f4'), ('y', '<f4'), ('z', '<f4'),
+                                          *((('ring', '<u2'),) if ring is not None else ())])
+    for k, axis in enumerate(('x', 'y', 'z')):
+        at_sensor[axis] = in_sensor[:, k]
+    if ring is not None:
+        at_sensor['ring'] = ring
+    return at_sensor

@@ -26,6 +26,20 @@ POINT_DTYPE = np.dtype(
 )
 """Point layout: x, y, z [m], intensity, ring (laser/line index), time [s from stamp]."""
 
+SENSOR_FIELD = 'sensor'
+"""A merged cloud's extra uint8 field: the index of the sensor each point came from, so that
+each sensor's points meet their own background model."""
+MERGED_POINT_DTYPE = np.dtype(
+    {
+        'names': [*POINT_DTYPE.names, SENSOR_FIELD],
+        'formats': [*(POINT_DTYPE.fields[name][0] for name in POINT_DTYPE.names), '<u1'],
+        'offsets': [*(POINT_DTYPE.fields[name][1] for name in POINT_DTYPE.names),
+                    POINT_DTYPE.itemsize],
+        'itemsize': POINT_DTYPE.itemsize + 1,
+    },
+)
+"""Point layout of a merged cloud of several sensors: ``POINT_DTYPE`` and the sensor index."""
+
 INTENSITY_FIELDS = ('intensity', 'reflectivity', 'i')
 RING_FIELDS = ('ring', 'line', 'channel')
 TIME_FIELDS = ('time', 't', 'timestamp', 'offset_time')
@@ -116,6 +130,15 @@ def _relative_time_s(
     return np.where(finite, ns * 1e-9, np.nan)
 
 
+def _finite_rows(points: npt.NDArray[np.void]) -> npt.NDArray[np.bool_]:
+    """Rows whose x, y and z are finite as float32 (the dtype they are kept in)."""
+    finite = np.ones(points.shape[0], dtype=bool)
+    for axis in ('x', 'y', 'z'):
+        with np.errstate(over='ignore'):
+            finite &= np.isfinite(_scalar_field(points, axis).astype(np.float32))
+    return finite
+
+
 def to_point_frame(
     points: npt.NDArray[np.void],
     *,
@@ -164,8 +187,33 @@ def to_point_frame(
         out['ring'] = _scalar_field(flat, name)
     if (name := _first_field(flat, TIME_FIELDS)) is not None:
         out['time'] = _relative_time_s(_scalar_field(flat, name), stamp_ns)
-    finite = np.isfinite(out['x']) & np.isfinite(out['y']) & np.isfinite(out['z'])
+    finite = _finite_rows(out)
     dropped = int(finite.size - np.count_nonzero(finite))
     if dropped:
         out = out[finite]
     return out, dropped
+
+
+def sensor_indices(points: npt.NDArray[np.void]) -> npt.NDArray[np.uint8] | None:
+    """The ``sensor`` field of a merged cloud, for the rows :func:`to_point_frame` keeps.
+
+    Call it on an array :func:`to_point_frame` accepted.
+
+    Returns:
+        (N,) sensor index of each kept row, or None where the cloud has no such field.
+
+    """
+    if SENSOR_FIELD not in (points.dtype.names or ()):
+        return None
+    flat = points.reshape(-1)
+    return _scalar_field(flat, SENSOR_FIELD).astype(np.uint8)[_finite_rows(flat)]
+
+
+def with_sensor_field(points: npt.NDArray[np.void],
+                      sensor: npt.NDArray[np.uint8]) -> npt.NDArray[np.void]:
+    """``POINT_DTYPE`` points as ``MERGED_POINT_DTYPE``, from sensor ``sensor`` (per point)."""
+    out = np.empty(len(points), dtype=MERGED_POINT_DTYPE)
+    for name in POINT_DTYPE.names:
+        out[name] = points[name]
+    out[SENSOR_FIELD] = sensor
+    return out

@@ -38,6 +38,7 @@ from lidar_fhwa.io import (
     to_point_frame,
 )
 from lidar_fhwa.io.bags import read_bag_frames_and_transforms
+from lidar_fhwa.io.frame import with_sensor_field
 from lidar_fhwa.io.sources import (
     SourceSpec,
     iter_recorded_sources,
@@ -304,7 +305,7 @@ class IngestNode(StageNode):
             merged = self._merger.add(sensor, stamp_ns, road)
             if merged is None:
                 return
-            stamp_ns, road = merged.stamp_ns, merged.points
+            stamp_ns, road = merged.stamp_ns, with_sensor_field(merged.points, merged.sensor)
         self._publish(stamp_ns, road, started)
 
     def _road_transform(self, sensor: int, points: np.ndarray) -> np.ndarray | None:

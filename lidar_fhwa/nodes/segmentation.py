@@ -22,6 +22,7 @@ from lidar_fhwa.core.road_frame import Extrinsics
 from lidar_fhwa.core.segmentation import SegmentationConfig, Segmenter
 from lidar_fhwa.core.tracking import TrackState
 from lidar_fhwa.io import IngestError, pointcloud2_to_array, to_point_frame
+from lidar_fhwa.io.frame import SENSOR_FIELD, sensor_indices
 from lidar_fhwa.io.pointcloud2 import rclpy_message_types
 from lidar_fhwa.nodes.base import (
     CONSUMED_TOPIC,
@@ -70,7 +71,7 @@ class SegmentationNode(StageNode):
                 boxes=BoxFitConfig(method=str(param('box_method').value)),
                 warmup_frames=int(param('warmup_frames').value))
             background_path = str(param('background_path').value)
-            background = BackgroundModel.load(background_path) if background_path else None
+            backgrounds = BackgroundModel.load_site(background_path) if background_path else ()
         except (CoreError, OSError) as error:
             raise ParameterValueError(str(error)) from error
         extrinsics = [float(v) for v in param('extrinsics').value]
@@ -78,11 +79,13 @@ class SegmentationNode(StageNode):
             raise ParameterValueError(
                 f'extrinsics must be [x y z roll pitch yaw] or [0.0] (from ingest), '
                 f'got {extrinsics!r}')
+        # (S, 4, 4): the pose of each sensor of the (merged) clouds
         self._T: np.ndarray | None = (
-            None if extrinsics == [0.0] else Extrinsics.from_list(extrinsics).matrix())
+            None if extrinsics == [0.0] else Extrinsics.from_list(extrinsics).matrix()[None])
+        self._warned_unmerged = False
         self._save_path = str(param('save_background_path').value)
         self._frame_id = str(param('frame_id').value)
-        self._segmenter = Segmenter(config, background)
+        self._segmenter = Segmenter(config, backgrounds)
         self._types = rclpy_message_types()
         self._live_boxes: list = []
         self._pending: list[PointCloud2] = []
@@ -99,13 +102,12 @@ class SegmentationNode(StageNode):
         self.create_timer(float(param('status_period_s').value), self._publish_diagnostics)
         self.get_logger().info(
             f'{config.clustering.method}, {config.boxes.method} boxes, background '
-            f'{background_path or "learned from this run"}')
+            f'{background_path or "learned from this run"}'
+            f'{f" ({len(backgrounds)} sensors)" if len(backgrounds) > 1 else ""}')
 
     def _on_status(self, msg: StreamStatus) -> None:
         if self._T is None and msg.sensor_poses:
-            if len(msg.sensor_poses) > 1:
-                self.get_logger().warn('several sensors: background cells follow the first')
-            self._T = matrix_from_pose(msg.sensor_poses[0])
+            self._T = np.stack([matrix_from_pose(pose) for pose in msg.sensor_poses])
             for cloud in self._pending:
                 self._on_points(cloud)
             self._pending = []
@@ -140,9 +142,17 @@ class SegmentationNode(StageNode):
         started = time.perf_counter()
         stamp_ns = stamp_ns_of(msg.header.stamp)
         try:
-            points, _ = to_point_frame(pointcloud2_to_array(msg), stamp_ns=stamp_ns)
-            result = self._segmenter.segment(stamp_ns, points, T_road_sensor=self._T,
-                                             live_boxes=self._live_boxes)
+            raw = pointcloud2_to_array(msg)
+            points, _ = to_point_frame(raw, stamp_ns=stamp_ns)
+            sensor = sensor_indices(raw)
+            poses = self._T if sensor is not None else self._T[:1]
+            if sensor is None and len(self._T) > 1 and not self._warned_unmerged:
+                self._warned_unmerged = True
+                self.get_logger().warn(f'{len(self._T)} sensors but clouds without a '
+                                       f'{SENSOR_FIELD!r} field: background cells follow '
+                                       'the first sensor')
+            result = self._segmenter.segment(stamp_ns, points, T_road_sensor=poses,
+                                             sensor=sensor, live_boxes=self._live_boxes)
         except (IngestError, CoreError) as error:
             self._drop(f'malformed points: {error}')
             result = None
@@ -179,8 +189,8 @@ class SegmentationNode(StageNode):
                   'foreground_points_mean': float(np.mean([s[1] for s in stats]))
                   if stats else 0.0,
                   'objects_mean': float(np.mean([s[2] for s in stats])) if stats else 0.0,
-                  'background_frames_learned': self._segmenter.background.frames_learned,
-                  'warming_up': (self._segmenter.background.frames_learned
+                  'background_frames_learned': self._segmenter.frames_learned,
+                  'warming_up': (self._segmenter.frames_learned
                                  < self._segmenter.config.warmup_frames)}
         self._diag_pub.publish(diagnostics_msg(
             self.get_clock().now().to_msg(), 'lidar_fhwa/segmentation', values,
@@ -190,7 +200,7 @@ class SegmentationNode(StageNode):
         self.spin_for(executor, 0.5)
         if self._save_path:
             Path(self._save_path).parent.mkdir(parents=True, exist_ok=True)
-            self._segmenter.background.save(self._save_path)
+            BackgroundModel.save_site(self._segmenter.backgrounds, self._save_path)
             self.get_logger().info(f'background saved to {self._save_path}')
 
 

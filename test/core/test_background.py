@@ -260,6 +260,19 @@ def test_a_saved_model_loads_with_identical_masks_and_goes_on_learning_alike(
     np.testing.assert_array_equal(first.foreground(frames[0]), second.foreground(frames[0]))
 
 
+def test_a_site_of_two_sensors_saves_a_model_for_each_beside_the_first(
+        learnt: tuple[BackgroundModel, list[np.ndarray]], tmp_path) -> None:
+    model, _ = learnt
+    path = tmp_path / 'station.npz'
+    BackgroundModel.save_site([model, BackgroundModel()], path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['station.npz', 'station.sensor1.npz']
+    first, second = BackgroundModel.load_site(path)
+    assert (first.frames_learned, second.frames_learned) == (model.frames_learned, 0)
+    (path.parent / 'station.sensor1.npz').write_text('not a model')
+    with pytest.raises(CoreError, match='sensor1'):
+        BackgroundModel.load_site(path)
+
+
 def test_loading_refuses_what_is_not_a_background_model(tmp_path) -> None:
     with pytest.raises(CoreError, match='Cannot read a background model'):
         BackgroundModel.load(tmp_path / 'missing.npz')

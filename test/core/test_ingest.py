@@ -57,6 +57,7 @@ def test_two_sensors_merge_into_one_frame_with_times_rebased_to_the_first() -> N
     assert merged.stamp_ns == 1_000_000_000
     assert len(merged.points) == 5
     np.testing.assert_allclose(merged.points['time'], [0.01] * 3 + [0.03] * 2, atol=1e-6)
+    np.testing.assert_array_equal(merged.sensor, [0, 0, 0, 1, 1])
 
 
 def test_a_frame_without_a_partner_in_the_window_is_dropped_and_counted() -> None:

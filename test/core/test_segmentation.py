@@ -1,5 +1,6 @@
 """One frame from points to detections, then tracks: the segmentation and tracking cores
-together on simulated VLP-32C frames of the truck-scale site, as the nodes run them."""
+together on simulated VLP-32C frames of the truck-scale site, as the nodes run them, and on
+the merged frames of the two-HAP inspection station."""
 
 from __future__ import annotations
 
@@ -9,16 +10,19 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from lidar_fhwa.core.errors import ConfigError
+from lidar_fhwa.core.background import BackgroundConfig
+from lidar_fhwa.core.errors import ConfigError, CoreError
+from lidar_fhwa.core.ingest import FrameMerger, points_to_road_in_place
 from lidar_fhwa.core.segmentation import Segmentation, SegmentationConfig, Segmenter
 from lidar_fhwa.core.tracking import Tracker
 from lidar_fhwa.io.frame import to_point_frame
 from lidar_fhwa.sim.backgrounds import roadside_background, single_lane_layout
 from lidar_fhwa.sim.frames import simulate_frame
 from lidar_fhwa.sim.library import draw_class
+from lidar_fhwa.sim.scenario import load_scenario
 from lidar_fhwa.sim.scene import RoadScene
 from lidar_fhwa.sim.sensors import MountingPose, make_lidar
-from lidar_fhwa.sim.simulate import SIM_START_NS
+from lidar_fhwa.sim.simulate import SIM_START_NS, ScenarioRun
 from lidar_fhwa.sim.vehicles import Vehicle
 
 PERIOD_S = 0.1
@@ -122,3 +126,38 @@ def test_segmentation_config_rejects_a_bad_warm_up() -> None:
     for bad in (-1, 1.5, True):
         with pytest.raises(ConfigError, match='warmup_frames'):
             SegmentationConfig(warmup_frames=bad)
+
+
+# -- a merged frame of the two-HAP inspection station -----------------------------------------
+
+
+def test_each_sensor_of_a_merged_frame_meets_its_own_background() -> None:
+    """On the upper sensor's scan surface alone, the lower sensor's view of a truck's wheels
+    and underside fell below the lowest elevation band and was binned into it. That band then
+    held every elevation below it, had learnt a vehicle from an earlier pass, and took
+    30-50 % of the next truck's points for background."""
+    run = ScenarioRun(load_scenario('inspection_station'), seed=1, duration_s=40.0)
+    T = np.stack([sensor.mount.T_road_sensor() for sensor in run.scenario.sensors])
+    segmenter = Segmenter(SegmentationConfig(background=BackgroundConfig.for_sensor('HAP')))
+    share = []
+    for index in range(220):  # the second truck passes from frame 170
+        step = run.step(index)
+        merger = FrameMerger(sensors=2, window_s=0.05)
+        for sensor, sim in enumerate(step.frames):
+            points = sim.frame.points.copy()
+            points_to_road_in_place(points, T[sensor])
+            merged = merger.add(sensor, step.stamp_ns, points)
+        result = segmenter.segment(merged.stamp_ns, merged.points, T_road_sensor=T,
+                                   sensor=merged.sensor)
+        truck = sum(np.count_nonzero(sim.label >= 0) for sim in step.frames)
+        if truck > 20_000:
+            share.append(sum(len(d.points) for d in result.detections) / truck)
+    assert len(share) >= 10 and min(share) > 0.97, np.round(share, 2)
+
+
+def test_sensor_indices_that_name_no_pose_are_refused(car_pass) -> None:
+    frames, T = car_pass
+    frame = frames[0]
+    with pytest.raises(CoreError, match='sensor indices'):
+        Segmenter().segment(frame.stamp_ns, frame.points, T_road_sensor=T,
+                            sensor=np.ones(len(frame.points), np.uint8))

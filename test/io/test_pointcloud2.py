@@ -20,6 +20,7 @@ from lidar_fhwa.io import (
     rosbags_message_types,
     to_point_frame,
 )
+from lidar_fhwa.io.frame import sensor_indices, with_sensor_field
 
 STAMP_NS = 1_713_492_677_464_078_412
 
@@ -98,6 +99,22 @@ def test_nan_cloud_is_not_dense_and_keeps_its_nans(types: MessageTypes) -> None:
     back = pointcloud2_to_array(msg)
     assert np.isnan(back['y'][2])
     assert to_point_frame(back)[1] == 1
+
+
+@pytest.mark.parametrize('types', flavours(), ids=['rclpy', 'rosbags'])
+def test_a_merged_cloud_carries_each_points_sensor(types: MessageTypes) -> None:
+    points = sample_points(6)
+    points['x'][2] = np.nan
+    merged = with_sensor_field(points, np.array([0, 0, 0, 1, 1, 1], np.uint8))
+    msg = array_to_pointcloud2(merged, stamp_ns=0, frame_id='station', types=types)
+    assert [f.name for f in msg.fields][-1] == 'sensor' and msg.point_step == 23
+    back = pointcloud2_to_array(msg)
+    kept, dropped = to_point_frame(back)
+    assert dropped == 1
+    np.testing.assert_array_equal(sensor_indices(back), [0, 0, 1, 1, 1])
+    assert len(sensor_indices(back)) == len(kept)
+    assert sensor_indices(pointcloud2_to_array(array_to_pointcloud2(
+        points, stamp_ns=0, frame_id='v', types=types))) is None
 
 
 @pytest.mark.parametrize('types', flavours(), ids=['rclpy', 'rosbags'])
