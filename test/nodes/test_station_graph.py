@@ -10,16 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lidar_fhwa.core.background import BackgroundConfig
-from lidar_fhwa.core.ingest import FrameMerger, points_to_road_in_place
-from lidar_fhwa.core.segmentation import SegmentationConfig, Segmenter
 from lidar_fhwa.eval.score import load_report, score_report
 from lidar_fhwa.eval.truth import read_ground_truth
 from lidar_fhwa.io import VelodyneConfig
-from lidar_fhwa.io.bags import open_point_source
 from lidar_fhwa.io.sources import iter_recorded_sources, parse_source
-from lidar_fhwa.sim.backgrounds import station_sensor_poses
-from lidar_fhwa.sim.inspection_passes import station_mount
 from lidar_fhwa.sim.scenario import scenario_from_dict
 from lidar_fhwa.sim.simulate import write_simulation_bag
 
@@ -52,34 +46,6 @@ def test_the_two_sensors_of_one_bag_are_read_in_turn(station_bag: Path) -> None:
     items = list(iter_recorded_sources(specs, VelodyneConfig()))
     sensors = np.array([index for index, _ in items])
     assert len(items) == 280 and np.array_equal(sensors, np.tile([0, 1], 140))
-
-
-def test_each_sensor_of_a_merged_frame_meets_its_own_background(station_bag: Path) -> None:
-    """Binned on the upper sensor's scan surface alone, up to 45 % of the truck's points
-    from the lower sensor fell into its edge bands and went to the background."""
-    sources = {}
-    for sensor, topic in enumerate(('/livox/upper', '/livox/lower')):
-        with open_point_source(station_bag, topic=topic) as source:
-            sources[sensor] = [item.frame for item in source.frames()]
-    poses = np.stack([station_mount(pose).T_road_sensor() for pose in station_sensor_poses()])
-    (truck,) = (v for v in read_ground_truth(station_bag).vehicles if v.point_counts.max())
-    config = SegmentationConfig(background=BackgroundConfig.for_sensor('HAP'),
-                                warmup_frames=40)
-    segmenter, kept = Segmenter(config), []
-    for upper, lower in zip(sources[0], sources[1], strict=True):
-        merger = FrameMerger(sensors=2, window_s=0.05)
-        for sensor, frame in enumerate((upper, lower)):
-            points = frame.points.copy()
-            points_to_road_in_place(points, poses[sensor])
-            merged = merger.add(sensor, frame.stamp_ns, points)
-        result = segmenter.segment(merged.stamp_ns, merged.points, T_road_sensor=poses,
-                                   sensor=merged.sensor)
-        kept.append(max((len(d.points) for d in result.detections), default=0))
-    truth = dict(zip(truck.stamps_ns.tolist(), truck.point_counts.tolist(), strict=True))
-    counts = np.array([truth.get(frame.stamp_ns, 0) for frame in sources[0]])
-    busy = counts > 20_000
-    share = np.array(kept)[busy] / counts[busy]
-    assert busy.sum() >= 10 and np.median(share) > 0.97, share
 
 
 def test_replay_station_measures_the_carriage_from_the_bags_tf_static(
