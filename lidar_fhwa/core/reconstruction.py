@@ -82,7 +82,11 @@ class ReconstructionConfig:
             out (Cauchy weights), so a confidently wrong registration (one wheel matched to
             the next across a gap) cannot bend the whole pass.
         centre_sigma_m: How far a tracker's box centre strays from the vehicle's true
-            position [m]: the centres are smoothed under ``prior_accel_sigma_mps2`` with it.
+            position [m]; the centres are then smoothed with it under
+            ``prior_accel_sigma_mps2`` before they become the motion priors (0: taken as
+            they are). The station sets it (``config/station.yaml``): its trucks are longer
+            than the sensors' view. At the roadside it made lengths worse (mean error 0.165
+            m against 0.141 m on the 63 vehicles of heavy_occlusion, seed 0), so it is off.
 
     """
 
@@ -106,7 +110,7 @@ class ReconstructionConfig:
     max_frames: int = 30
     prior_yaw_sigma_deg: float = 0.2
     robust_scale: float = 3.0
-    centre_sigma_m: float = 0.1
+    centre_sigma_m: float = 0.0
 
     def __post_init__(self) -> None:
         """Check the values once."""
@@ -131,7 +135,7 @@ class ReconstructionConfig:
             'max_frames': is_whole(self.max_frames) and self.max_frames >= 1,
             'prior_yaw_sigma_deg': self.prior_yaw_sigma_deg > 0,
             'robust_scale': self.robust_scale > 0,
-            'centre_sigma_m': self.centre_sigma_m > 0,
+            'centre_sigma_m': self.centre_sigma_m >= 0,
         }
         check_ranges(self, checks)
 
@@ -276,7 +280,7 @@ def reconstruct(vehicle_pass: VehiclePass,
         msg = (f'Track {vehicle_pass.track_id}: centres_m must be ({len(vehicle_pass.frames)}, '
                f'2), one per frame, got shape {np.shape(tracked)}')
         raise ReconstructionError(msg)
-    if tracked is not None:
+    if tracked is not None and config.centre_sigma_m > 0:
         all_times = np.array([f.stamp_ns - vehicle_pass.frames[0].stamp_ns
                               for f in vehicle_pass.frames], np.float64) * 1e-9
         tracked = _smoothed_track(all_times, np.asarray(tracked, np.float64), config)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,13 +17,24 @@ from lidar_fhwa.core.reconstruction import (
     VehiclePass,
     reconstruct,
 )
+from lidar_fhwa.core.inspection import inspect_carriage
 from lidar_fhwa.io.frame import Frame
 from lidar_fhwa.sim.dataset import DatasetConfig, SimulatedPass, simulate_pass
 from lidar_fhwa.sim.frames import simulate_frame
+from lidar_fhwa.sim.inspection_passes import (
+    PAPER_VEHICLES,
+    STATION_RECONSTRUCTION,
+    PassOptions,
+    carriage_truck,
+    simulate_inspection_pass,
+)
+from lidar_fhwa.sim.inspection_passes import vehicle_pass as station_vehicle_pass
 from lidar_fhwa.sim.library import draw_class
 from lidar_fhwa.sim.scene import RoadScene
 from lidar_fhwa.sim.sensors import MountingPose, make_lidar
 from lidar_fhwa.sim.vehicles import Trajectory, Vehicle
+
+FIXTURES = Path(__file__).resolve().parents[1] / 'fixtures'
 
 SEED = 0
 
@@ -177,6 +189,31 @@ def test_a_vehicle_that_stops_is_laid_out_where_the_tracker_saw_it() -> None:
         reconstruct(dataclasses.replace(as_pass(frames, mean_speed), centres_m=centres[1:]))
 
 
+def test_a_station_trucks_strays_of_its_tracker_centres_do_not_become_its_motion() -> None:
+    # The graph's tracker placed a 17 m truck's box centre 0.2-0.6 m off along the lane where
+    # an end entered or left the view, and 1-2 m sideways at the view's edges. Taken as
+    # motion between frames (centre_sigma_m 0), the length came out 0.085 m short.
+    table = np.loadtxt(FIXTURES / 'station_tracker_centres.csv', delimiter=',')
+    inspection = simulate_inspection_pass(carriage_truck(PAPER_VEHICLES['paper_1']),
+                                          PassOptions(speed_mps=4.95), seed=3)
+    # The errors as they ran along the truck's pass through the view, not by the clock.
+    along = table[:, 0] / np.abs(table[:, 0]).max()
+    reach = inspection.options.view_half_length_m + inspection.shape.length_m / 2
+    true_x = np.array([inspection.vehicle.position_at(f.stamp_ns * 1e-9)[0]
+                       for f in inspection.frames])
+    centres = np.column_stack([true_x + np.interp(true_x / reach, along, table[:, 1]),
+                               np.interp(true_x / reach, along, table[:, 2])])
+    vehicle_pass = dataclasses.replace(  # the tracker's velocity then: 1.4 % slow, 0.1 sideways
+        station_vehicle_pass(inspection), velocity_mps=(4.88, 0.098), centres_m=centres)
+    model = reconstruct(vehicle_pass, STATION_RECONSTRUCTION)
+    carriage = inspect_carriage(model.points, near=inspection.near,
+                                motion_residual_m=model.motion_residual_m)
+    truth = inspection.carriage
+    assert abs(carriage.length_m - truth.length_m) < 0.05
+    assert len(carriage.tie_bars_x_m) == len(truth.tie_bars_x_m)
+    np.testing.assert_allclose(carriage.tie_bars_x_m, truth.tie_bars_x_m, atol=0.05)
+
+
 def test_a_two_frame_track_gives_a_model_with_one_edge() -> None:
     sim = simulated(2, 1)
     dense = sorted(range(len(sim.frames)), key=lambda k: -len(sim.frames[k]))[:1][0]
@@ -241,7 +278,7 @@ def test_a_pass_without_enough_points_is_refused_by_name() -> None:
     ('min_peak_share', 1.5), ('min_frame_points', 2), ('outlier_neighbours', 1),
     ('voxel_m', 0.0), ('skip_edges', (1,)), ('min_edge_fitness', 1.0), ('max_frames', 0),
     ('prior_speed_sigma_mps', 0.0), ('prior_accel_sigma_mps2', -1.0), ('robust_scale', 0.0),
-    ('max_source_points', 5), ('reverse_check_m', -0.1),
+    ('max_source_points', 5), ('reverse_check_m', -0.1), ('centre_sigma_m', -0.1),
 ])
 def test_bad_settings_are_refused_by_name(field: str, value: object) -> None:
     with pytest.raises(ConfigError, match=f'ReconstructionConfig.{field}'):
