@@ -325,6 +325,10 @@ def _axles(pairs: list[tuple[Mapping[str, Any], TruthVehicle]]) -> dict[str, Any
             'spacing_error_m': spacing, 'spacing_count_mismatch': mismatched}
 
 
+REVIEW_PROMISE_M = 0.10
+"""A carriage dimension this far off must have been flagged ``needs_review`` [m]."""
+
+
 def _carriage(pairs: list[tuple[Mapping[str, Any], TruthVehicle]]) -> dict[str, Any]:
     trucks = [(r, t) for r, t in pairs if t.carriage is not None]
     if not trucks:
@@ -355,6 +359,14 @@ def _carriage(pairs: list[tuple[Mapping[str, Any], TruthVehicle]]) -> dict[str, 
             continue
         distances.append(float(np.linalg.norm(np.array(corner) - truth.rear_corner_at(t_pass))))
     section['rear_corner_m'] = error_stats(distances, missing=missing).as_dict()
+    # Issue 7's promise: every carriage with a length, width or height over 10 cm off (or
+    # not measured) is flagged for review.
+    off = [(r, t) for r, t in trucks
+           if any((value := _number(part(r).get(name))) is None
+                  or abs(value - getattr(t.carriage, name)) > REVIEW_PROMISE_M
+                  for name in ('length_m', 'width_m', 'height_m'))]
+    section['over_10cm'] = len(off)
+    section['over_10cm_unflagged'] = sum(not part(r).get('needs_review') for r, _ in off)
     return section
 
 

@@ -95,6 +95,8 @@ def _sections(score: Mapping[str, Any], *, markdown: bool) -> list[tuple[str, li
         lines = _table(STATS_HEAD, _stats_rows(named), markdown=markdown)
         lines += ['', f"{car['measured']}/{car['vehicles']} trucks with carriage truth measured; "
                   f"{car['tie_bar_count_mismatch']} with a different number of tie bars; "
+                  f"{car['over_10cm']} with a length, width or height over 10 cm off or "
+                  f"missing, {car['over_10cm_unflagged']} of them not flagged for review; "
                   'rear corner: distance [m]']
     else:
         lines = [f"not available: {car['reason']}"]

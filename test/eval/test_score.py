@@ -155,6 +155,17 @@ def test_carriage_errors_show_a_short_carriage_and_a_displaced_corner(truth,
     assert section['length_m']['mean'] == pytest.approx(-0.05, abs=1e-6)
     assert section['rear_corner_m']['mean'] == pytest.approx(0.04, abs=1e-6)
     assert section['tie_bar_count_mismatch'] == 1 and section['tie_bars_x_m']['n'] == 0
+    assert (section['over_10cm'], section['over_10cm_unflagged']) == (0, 0)
+
+
+@pytest.mark.parametrize('flagged', [False, True])
+def test_a_carriage_over_10_cm_off_is_counted_and_whether_it_was_flagged(
+        truth, perfect_report, flagged: bool) -> None:
+    carriage = by_id(perfect_report, 5)['carriage']
+    carriage['width_m'] += 0.12
+    carriage['needs_review'] = flagged
+    section = score_report(perfect_report, truth)['carriage']
+    assert (section['over_10cm'], section['over_10cm_unflagged']) == (1, int(not flagged))
 
 
 def test_merged_classes_2_and_3_count_a_3_reported_as_2_as_correct(truth,
