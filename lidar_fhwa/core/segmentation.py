@@ -109,8 +109,8 @@ class Segmenter:
 
     Each sensor has its own background model: a merged frame's points meet the scan surface
     of the sensor that took them. (Binned on the first sensor's surface, a third of a
-    two-HAP station frame fell outside its elevation bands and a third of each truck's
-    points were lost.)
+    two-HAP station frame fell outside its elevation bands, and 30-50 % of a truck's points
+    went to the background.)
     """
 
     def __init__(self, config: SegmentationConfig | None = None,
