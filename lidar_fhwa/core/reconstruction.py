@@ -448,9 +448,12 @@ def _swept_points(frame: Frame) -> tuple[FloatArray, FloatArray]:
     return xyz[finite], frame.points['time'][finite].astype(np.float64)
 
 
-RESKEW_MPS = 0.2
-"""A registered motion this close (median over the frames) to the one de-skewed with smears
-a 0.1 s sweep by under 2 cm: no second pass."""
+RESKEW_MPS = 0.05
+"""A registered motion this close (median over the frames) to the one de-skewed with needs no
+second pass. The smear of one sweep is not all it costs: a station truck at 4 m/s
+de-skewed with a speed 3 % (0.12 m/s) off came out 4.3 cm off in length (mean of six
+passes), 2.3 cm with the second pass; 0.2 m/s, the old threshold, skipped it. At the roadside
+0.05 and 0.2 gave the same lengths (63 vehicles of heavy_occlusion, seed 0)."""
 
 
 def _frame_velocities(poses: FloatArray, centres: FloatArray, times: FloatArray,

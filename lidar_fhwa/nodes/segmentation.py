@@ -200,6 +200,7 @@ class SegmentationNode(StageNode):
         self.spin_for(executor, 0.5)
         if self._save_path:
             Path(self._save_path).parent.mkdir(parents=True, exist_ok=True)
+            self._segmenter.background(0)  # a run that saw no frame saves an empty model
             BackgroundModel.save_site(self._segmenter.backgrounds, self._save_path)
             self.get_logger().info(f'background saved to {self._save_path}')
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lidar_fhwa.core.background import BackgroundModel
 from lidar_fhwa.eval.score import load_report, score_report
 from lidar_fhwa.eval.truth import read_ground_truth
 from lidar_fhwa.io import VelodyneConfig
@@ -51,8 +52,9 @@ def test_the_two_sensors_of_one_bag_are_read_in_turn(station_bag: Path) -> None:
 def test_replay_station_measures_the_carriage_from_the_bags_tf_static(
         run_cli, station_bag: Path, tmp_path: Path) -> None:
     report = tmp_path / 'station.json'
+    background = tmp_path / 'station_background.npz'
     done = run_cli('replay', str(station_bag), '--station', '--report', str(report),
-                   timeout=300)
+                   '-p', f'segmentation.save_background_path={background}', timeout=300)
     out = done.stdout + done.stderr
     assert done.returncode == 0, out[-4000:]
     assert '(/tf_static, root frame road)' in out
@@ -70,6 +72,10 @@ def test_replay_station_measures_the_carriage_from_the_bags_tf_static(
     if carriage['width_m']['n'] == 0 or carriage['width_m']['max_abs'] > 0.1:
         assert measured['needs_review'], (measured, carriage)
     assert measured['oversize'] == []  # 2.6 m wide, 13 m long: within the limits
+    # One background model per sensor, each learnt on its own scan surface.
+    upper, lower = BackgroundModel.load_site(background)
+    assert (background.parent / 'station_background.sensor1.npz').exists()
+    assert upper.frames_learned == lower.frames_learned > 100
 
 
 def test_replay_station_wants_one_point_topic_per_sensor(run_cli, tmp_path: Path) -> None:
