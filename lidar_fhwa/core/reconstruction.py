@@ -404,7 +404,10 @@ def _smoothed_track(times: FloatArray, centres: FloatArray, config: Reconstructi
     count = len(times)
     if count < 3:
         return centres.copy()
-    # Second differences over the uneven frame times: the acceleration at each inner frame.
+    # Our own rather than scipy's make_smoothing_spline: the penalty here is the pose graph's
+    # own acceleration prior, in m/s^2 against a centre's spread in m, where the spline takes
+    # one unitless lambda. Second differences over the uneven frame times: the acceleration
+    # at each inner frame.
     accel = np.zeros((count - 2, count))
     for row, k in enumerate(range(1, count - 1)):
         before, after = max(times[k] - times[k - 1], 1e-3), max(times[k + 1] - times[k], 1e-3)
