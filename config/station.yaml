@@ -24,6 +24,7 @@ reconstruction:
     voxel_m: 0.02
     max_source_points: 3000
     reverse_check_m: 0.1             # each registration run both ways: a box side's slide
+    reskew_mps: 0.05                 # a second de-skewing pass from 0.05 m/s off the tracker
     centre_sigma_m: 0.1              # the tracker's box centres smoothed: a truck longer than
                                      # the view has its centre placed from whichever end shows
     registration: {fine_voxel_m: 0.04}

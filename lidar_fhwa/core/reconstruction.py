@@ -81,6 +81,13 @@ class ReconstructionConfig:
         robust_scale: Edges whose error is many times this many standard deviations fade
             out (Cauchy weights), so a confidently wrong registration (one wheel matched to
             the next across a gap) cannot bend the whole pass.
+        reskew_mps: A registered motion this close (median over the frames) to the one
+            de-skewed with needs no second pass [m/s]. 0.2 smears a 0.1 s sweep by under 2
+            cm, but costs more than that: a station truck at 4 m/s de-skewed with a speed 3 %
+            (0.12 m/s) off came out 4.3 cm off in length (mean of six passes), 2.3 cm with
+            the second pass, so the station sets 0.05. At the roadside 0.05 cost 25-95 %
+            more time at the tracker's usual 1 %, and cost a full trailer's first axle
+            spacing 0.2 m (``test_axles.py``), for 3-7 cm at the length p95.
         centre_sigma_m: How far a tracker's box centre strays from the vehicle's true
             position [m]; the centres are then smoothed with it under
             ``prior_accel_sigma_mps2`` before they become the motion priors (0: taken as
@@ -110,6 +117,7 @@ class ReconstructionConfig:
     max_frames: int = 30
     prior_yaw_sigma_deg: float = 0.2
     robust_scale: float = 3.0
+    reskew_mps: float = 0.2
     centre_sigma_m: float = 0.0
 
     def __post_init__(self) -> None:
@@ -135,6 +143,7 @@ class ReconstructionConfig:
             'max_frames': is_whole(self.max_frames) and self.max_frames >= 1,
             'prior_yaw_sigma_deg': self.prior_yaw_sigma_deg > 0,
             'robust_scale': self.robust_scale > 0,
+            'reskew_mps': self.reskew_mps >= 0,
             'centre_sigma_m': self.centre_sigma_m >= 0,
         }
         check_ranges(self, checks)
@@ -333,7 +342,7 @@ def reconstruct(vehicle_pass: VehiclePass,
         # 4. One 4-DoF pose graph over all frames, the middle one held, the last motion a prior.
         poses = _optimise_pose_graph(edges, poses, centres, times, reference, config)
         registered = _frame_velocities(poses, centres, times, velocity)
-        if np.median(np.linalg.norm(registered - motion, axis=1)) < RESKEW_MPS:
+        if np.median(np.linalg.norm(registered - motion, axis=1)) < config.reskew_mps:
             break
         motion = registered
     # 5. Merged in the reference frame, then expressed in the vehicle frame.
@@ -449,14 +458,6 @@ def _swept_points(frame: Frame) -> tuple[FloatArray, FloatArray]:
     xyz = _xyz(frame.points)
     finite = np.isfinite(xyz).all(axis=1)
     return xyz[finite], frame.points['time'][finite].astype(np.float64)
-
-
-RESKEW_MPS = 0.05
-"""A registered motion this close (median over the frames) to the one de-skewed with needs no
-second pass. The smear of one sweep is not all it costs: a station truck at 4 m/s
-de-skewed with a speed 3 % (0.12 m/s) off came out 4.3 cm off in length (mean of six
-passes), 2.3 cm with the second pass; 0.2 m/s, the old threshold, skipped it. At the roadside
-0.05 and 0.2 gave the same lengths (63 vehicles of heavy_occlusion, seed 0)."""
 
 
 def _frame_velocities(poses: FloatArray, centres: FloatArray, times: FloatArray,

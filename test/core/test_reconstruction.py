@@ -279,6 +279,7 @@ def test_a_pass_without_enough_points_is_refused_by_name() -> None:
     ('voxel_m', 0.0), ('skip_edges', (1,)), ('min_edge_fitness', 1.0), ('max_frames', 0),
     ('prior_speed_sigma_mps', 0.0), ('prior_accel_sigma_mps2', -1.0), ('robust_scale', 0.0),
     ('max_source_points', 5), ('reverse_check_m', -0.1), ('centre_sigma_m', -0.1),
+    ('reskew_mps', -0.1),
 ])
 def test_bad_settings_are_refused_by_name(field: str, value: object) -> None:
     with pytest.raises(ConfigError, match=f'ReconstructionConfig.{field}'):
