@@ -150,7 +150,8 @@ class Segmenter:
             T_road_sensor: (4, 4) pose of the sensor in the road frame, or (S, 4, 4) poses
                 of the S sensors of a merged frame.
             sensor: (N,) index into ``T_road_sensor`` of the sensor each point came from,
-                for a merged frame; None for one sensor.
+                for a merged frame; None for one sensor (of several poses, the first:
+                a cloud that does not say which sensor took each point).
             live_boxes: Boxes of the live tracks (their latest state): their points do not
                 teach the background, and a cluster inside one is boxed along its heading.
 
@@ -161,8 +162,9 @@ class Segmenter:
         """
         poses = np.asarray(T_road_sensor, dtype=np.float64).reshape(-1, 4, 4)
         if sensor is None:
-            sensor = np.zeros(len(points), dtype=np.uint8)
-        if sensor.shape != (len(points),) or (sensor.size and int(sensor.max()) >= len(poses)):
+            poses = poses[:1]
+        elif sensor.shape != (len(points),) or (sensor.size
+                                                and int(sensor.max()) >= len(poses)):
             msg = (f'sensor indices of shape {sensor.shape!r} (largest '
                    f'{int(sensor.max()) if sensor.size else None}) do not fit {len(points)} '
                    f'points from {len(poses)} sensor pose(s)')

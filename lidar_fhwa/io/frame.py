@@ -135,7 +135,7 @@ def _finite_rows(points: npt.NDArray[np.void]) -> npt.NDArray[np.bool_]:
     finite = np.ones(points.shape[0], dtype=bool)
     for axis in ('x', 'y', 'z'):
         with np.errstate(over='ignore'):
-            finite &= np.isfinite(_scalar_field(points, axis).astype(np.float32))
+            finite &= np.isfinite(_scalar_field(points, axis).astype(np.float32, copy=False))
     return finite
 
 

@@ -145,13 +145,12 @@ class SegmentationNode(StageNode):
             raw = pointcloud2_to_array(msg)
             points, _ = to_point_frame(raw, stamp_ns=stamp_ns)
             sensor = sensor_indices(raw)
-            poses = self._T if sensor is not None else self._T[:1]
             if sensor is None and len(self._T) > 1 and not self._warned_unmerged:
                 self._warned_unmerged = True
                 self.get_logger().warn(f'{len(self._T)} sensors but clouds without a '
                                        f'{SENSOR_FIELD!r} field: background cells follow '
                                        'the first sensor')
-            result = self._segmenter.segment(stamp_ns, points, T_road_sensor=poses,
+            result = self._segmenter.segment(stamp_ns, points, T_road_sensor=self._T,
                                              sensor=sensor, live_boxes=self._live_boxes)
         except (IngestError, CoreError) as error:
             self._drop(f'malformed points: {error}')

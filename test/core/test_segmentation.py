@@ -161,3 +161,16 @@ def test_sensor_indices_that_name_no_pose_are_refused(car_pass) -> None:
     with pytest.raises(CoreError, match='sensor indices'):
         Segmenter().segment(frame.stamp_ns, frame.points, T_road_sensor=T,
                             sensor=np.ones(len(frame.points), np.uint8))
+
+
+def test_a_cloud_that_does_not_say_its_sensor_meets_the_first_sensors_background(
+        car_pass) -> None:
+    frames, T = car_pass
+    other = T.copy()
+    other[:3, 3] += 5.0
+    alone, first = Segmenter(), Segmenter()
+    for frame in frames[:12]:
+        expected = alone.segment(frame.stamp_ns, frame.points, T_road_sensor=T)
+        result = first.segment(frame.stamp_ns, frame.points, T_road_sensor=np.stack([T, other]))
+    assert result.foreground_points == expected.foreground_points
+    assert len(first.backgrounds) == 1
