@@ -72,6 +72,13 @@ class ClassRule:
     height_m: Range | None = None
     lead_height_m: Range | None = None
 
+    def allows_axle_count(self, count: int) -> bool:
+        """Whether a vehicle with ``count`` axles could match, whatever its spacings and
+        size (a rule that tests no axles allows any count)."""
+        return ((self.axles is None or _within(count, self.axles))
+                and (self.groups is None or sum(self.groups) == count)
+                and (self.spacings_m is None or len(self.spacings_m) + 1 == count))
+
     def matches(self, measures: VehicleMeasures, tandem_max_m: float) -> bool:
         axles = measures.axles
         groups, gaps = axle_groups(axles.spacings_m, tandem_max_m)
@@ -120,6 +127,10 @@ class RuleTable:
     def classify(self, measures: VehicleMeasures) -> ClassRule | None:
         """The first rule the vehicle matches, None if none does."""
         return next((r for r in self.rules if r.matches(measures, self.tandem_max_m)), None)
+
+    def allows_axle_count(self, fhwa_class: int, count: int) -> bool:
+        """Whether some rule of ``fhwa_class`` allows a vehicle with ``count`` axles."""
+        return any(r.fhwa_class == fhwa_class and r.allows_axle_count(count) for r in self.rules)
 
 
 def load_rule_table(path: str | Path) -> RuleTable:

@@ -238,15 +238,19 @@ def rule_classes(table: ModelTable, rules: RuleTable) -> list[int | None]:
     """The rule table's class of every row (None where not built or no rule matched)."""
     classes: list[int | None] = []
     for k in range(len(table.index)):
-        count = int(table.axle_count[k])
-        spacings = table.spacings_m[k, :max(count - 1, 0)].astype(np.float64)
-        positions = tuple(np.concatenate([[0.0], -np.cumsum(spacings)])[:count])
-        measures = VehicleMeasures(Axles(positions, (False,) * count),
-                                   *(float(v) for v in table.size_m[k]),
+        measures = VehicleMeasures(_axles(table, k), *(float(v) for v in table.size_m[k]),
                                    lead_height_m=float(table.lead_height_m[k]))
         rule = rules.classify(measures) if table.built[k] else None
         classes.append(None if rule is None else rule.fhwa_class)
     return classes
+
+
+def _axles(table: ModelTable, k: int) -> Axles:
+    """Row k's axles as read, from its spacings (the first at x = 0)."""
+    count = int(table.axle_count[k])
+    spacings = table.spacings_m[k, :max(count - 1, 0)].astype(np.float64)
+    return Axles(tuple(np.concatenate([[0.0], -np.cumsum(spacings)])[:count]),
+                 (False,) * count)
 
 
 def dnn_classes(table: ModelTable, classifier: BaggingClassifier) -> list[int | None]:
@@ -345,7 +349,7 @@ def fused_classes(table: ModelTable, rules: RuleTable, classifier: BaggingClassi
             classes.append(None)
             continue
         fhwa_class = by_rules or CLASS_UNKNOWN
-        result = VehicleClass(fhwa_class, (0.0,) * 14, 'rules', '', Axles((), ()))
-        fused = fuse(result, scores[k], classifier.classes, bool(outside[k]), config)
+        result = VehicleClass(fhwa_class, (0.0,) * 14, 'rules', '', _axles(table, k))
+        fused = fuse(result, scores[k], classifier.classes, bool(outside[k]), rules, config)
         classes.append(fused.fhwa_class or None)
     return classes

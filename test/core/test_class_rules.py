@@ -173,11 +173,27 @@ def rules_result(fhwa_class: int) -> VehicleClass:
 ])
 def test_the_dnn_decides_where_it_is_sure_and_in_its_domain(
         rules: int, scores: list[float], outside: bool, expected: tuple[int, str]) -> None:
-    fused = fuse(rules_result(rules), scores, (5, 4), outside, ClassificationConfig())
+    fused = fuse(rules_result(rules), scores, (5, 4), outside, TABLE, ClassificationConfig())
     assert (fused.fhwa_class, fused.method) == expected
     assert sum(fused.class_scores) == pytest.approx(1.0)
     if expected[1] != 'rules':
         assert fused.class_scores[3] == scores[1] and fused.class_scores[4] == scores[0]
+
+
+def test_the_dnn_is_overruled_where_its_class_cannot_have_the_axles_read() -> None:
+    # A tractor and tandem semitrailer with its five axles read: the DNN, sure of Class 10
+    # (six or more axles), is overruled; sure of Class 9, it agrees.
+    axles = Axles((0.0, -5.5, -6.8, -16.0, -17.3), (False,) * 5)
+    by_rules = VehicleClass(9, (0.0,) * 14, 'rules', 'tractor and tandem semitrailer', axles)
+    assert TABLE.allows_axle_count(9, 5) and not TABLE.allows_axle_count(10, 5)
+    overruled = fuse(by_rules, [0.05, 0.95], (9, 10), False, TABLE, ClassificationConfig())
+    assert (overruled.fhwa_class, overruled.method) == (9, 'rules')
+    agreed = fuse(by_rules, [0.95, 0.05], (9, 10), False, TABLE, ClassificationConfig())
+    assert (agreed.fhwa_class, agreed.method) == (9, 'fused')
+    # With no axles read, the axles contradict nothing: the size rule's class is overruled.
+    unread = VehicleClass(2, (0.0,) * 14, 'rules', 'car by size (axles unread)', Axles((), ()))
+    assert fuse(unread, [0.05, 0.95], (2, 3), False, TABLE,
+                ClassificationConfig()).fhwa_class == 3
 
 
 def test_a_model_without_a_lower_profile_is_classified_by_the_rules_alone() -> None:
