@@ -62,7 +62,7 @@ cd "$root"
   # shellcheck disable=SC1091
   source "$venv/bin/activate"
   export CMAKE_PREFIX_PATH="$VIRTUAL_ENV" AMENT_PREFIX_PATH="$VIRTUAL_ENV"
-  colcon --log-base "$root/log" build --base-paths . lidar_fhwa_msgs \
+  colcon --log-base "$root/log" build --base-paths . lidar_fhwa_msgs vendor/tf2_msgs \
     --build-base "$root/build" --install-base "$root/install" \
     --event-handlers console_direct- console_cohesion- status- \
     --cmake-args -DPython3_EXECUTABLE="$venv/bin/python" -DBUILD_TESTING=OFF >"$root/log/colcon_build.txt" 2>&1 \

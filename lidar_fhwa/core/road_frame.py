@@ -8,6 +8,7 @@ sensor's own x axis projected onto the ground.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -177,3 +178,28 @@ def transform_to_root(static: dict[str, tuple[str, npt.NDArray[np.float64]]],
         seen.add(parent)
         frame = parent
     return frame, T
+
+
+def sensor_poses(trees: Sequence[dict[str, tuple[str, npt.NDArray[np.float64]]]],
+                 frames: Sequence[str]) -> tuple[str, list[npt.NDArray[np.float64]]]:
+    """Each sensor's pose in the one root that its static transform tree hangs from.
+
+    Args:
+        trees: Per sensor, the static transforms it is placed by (one bag's ``/tf_static``
+            each, or the same live tree for all).
+        frames: Per sensor, its clouds' ``header.frame_id``.
+
+    Returns:
+        The root frame's name and each sensor's ``T_root_sensor``.
+
+    Raises:
+        CalibrationError: If a frame is not in its tree, a tree has a cycle, or the sensors
+            hang from different roots (their poses could not be merged).
+
+    """
+    placed = [transform_to_root(tree, frame) for tree, frame in zip(trees, frames, strict=True)]
+    roots = sorted({root for root, _ in placed})
+    if len(roots) > 1:
+        msg = f'the sensors hang from different /tf_static roots: {roots}'
+        raise CalibrationError(msg)
+    return roots[0], [T for _, T in placed]

@@ -69,6 +69,13 @@ STATUS_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
+# Static transforms as tf2's static listener takes them: reliable, transient local, 100 deep
+# (each static broadcaster keeps its last message for late joiners).
+TF_STATIC_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
 HEARTBEAT_ENV = 'LIDAR_FHWA_HEARTBEAT'
 
 # The graph's topics (DESIGN.md, "Data flow"), named once.

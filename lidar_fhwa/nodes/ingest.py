@@ -14,6 +14,7 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
+from tf2_msgs.msg import TFMessage
 
 from lidar_fhwa.core.errors import CoreError
 from lidar_fhwa.core.ingest import (
@@ -27,7 +28,7 @@ from lidar_fhwa.core.road_frame import (
     Extrinsics,
     fit_ground_plane,
     road_from_ground,
-    transform_to_root,
+    sensor_poses,
 )
 from lidar_fhwa.io import (
     IngestError,
@@ -37,7 +38,7 @@ from lidar_fhwa.io import (
     rclpy_message_types,
     to_point_frame,
 )
-from lidar_fhwa.io.bags import read_bag_frames_and_transforms
+from lidar_fhwa.io.bags import read_bag_frames_and_transforms, static_transforms_of_messages
 from lidar_fhwa.io.frame import with_sensor_field
 from lidar_fhwa.io.sources import (
     SourceSpec,
@@ -52,6 +53,7 @@ from lidar_fhwa.nodes.base import (
     SENSOR_QOS,
     STATUS_QOS,
     STATUS_TOPIC,
+    TF_STATIC_QOS,
     ParameterValueError,
     StageNode,
     run_node,
@@ -105,6 +107,8 @@ class IngestNode(StageNode):
         self.create_timer(self._status_period_s, self._publish_status)
         self._stop = threading.Event()
         self._live = []
+        if self._tf_live:
+            self.create_subscription(TFMessage, '/tf_static', self._on_tf_static, TF_STATIC_QOS)
         for index, spec in enumerate(self._specs):
             if spec.kind == 'topic':
                 self.create_subscription(
@@ -116,10 +120,14 @@ class IngestNode(StageNode):
         if self._recorded or self._live:
             self._worker = threading.Thread(target=self._run_sources, daemon=True)
             self._worker.start()
+        poses = self._extrinsics_from
+        if self._tf_live:
+            poses += ', live: frames wait for it'
+        elif self._extrinsics_from == '/tf_static':
+            poses += f', root frame {self._tf_root}'
         self.get_logger().info(
             f'reading {", ".join(s.kind + ":" + s.location for s in self._specs)} '
-            f'-> {POINTS_TOPIC} ({self._extrinsics_from}'
-            f'{f", root frame {self._tf_root}" if self._extrinsics_from == "/tf_static" else ""})')
+            f'-> {POINTS_TOPIC} ({poses})')
 
     # --- configuration ------------------------------------------------------------------
 
@@ -135,8 +143,16 @@ class IngestNode(StageNode):
         extrinsics = list(param('extrinsics').value)
         n = len(self._specs)
         self._extrinsics_from = 'extrinsics'
-        if extrinsics == [0.0] and n > 1:
-            self._T: list | None = self._bag_tf_static(n)
+        # Live sensors on driver topics wait for their poses on /tf_static, as tf2 would.
+        self._tf_live = extrinsics == [0.0] and n > 1 and all(
+            spec.kind == 'topic' for spec in self._specs)
+        self._static: dict = {}
+        self._frame_ids: list[str | None] = [None] * n
+        if self._tf_live:
+            self._T: list | None = None
+            self._extrinsics_from = '/tf_static'
+        elif extrinsics == [0.0] and n > 1:
+            self._T = self._bag_tf_static(n)
             self._extrinsics_from = '/tf_static'
         elif extrinsics == [0.0]:
             self._T = None  # auto-calibrate from the ground
@@ -172,25 +188,43 @@ class IngestNode(StageNode):
         """Each sensor's pose from the bags' ``/tf_static``: the chain from its clouds'
         ``frame_id`` to the root of the tree, which must be one frame for all."""
         if not all(spec.kind == 'bag' for spec in self._specs):
-            raise ValueError(f'{n} live sensors need extrinsics: 6 values each, got none')
-        poses, roots = [], set()
+            raise ValueError(f'{n} live sensors need extrinsics: 6 values each, got none '
+                             '(sensors on driver topics take theirs from /tf_static)')
+        trees, frames = [], []
         for spec in self._specs:
-            frames, static = read_bag_frames_and_transforms(spec.location, [spec.topic])
+            names, static = read_bag_frames_and_transforms(spec.location, [spec.topic])
             if not static:
                 raise ValueError(f'{n} sensors need extrinsics: 6 values each, or a '
                                  f'/tf_static in the bag; {spec.location} has none')
-            root, T = transform_to_root(static, frames[0])
-            roots.add(root)
-            poses.append(T)
-        if len(roots) > 1:
-            raise ValueError(f'the sensors hang from different /tf_static roots: {sorted(roots)}')
-        self._tf_root = roots.pop()
+            trees.append(static)
+            frames.append(names[0])
+        self._tf_root, poses = sensor_poses(trees, frames)
+        return poses
+
+    def _on_tf_static(self, msg: TFMessage) -> None:
+        with self._lock:
+            self._static.update(static_transforms_of_messages([msg]))
+
+    def _live_tf_static(self) -> list | None:
+        """The sensors' poses once /tf_static holds every sensor's frame, else None."""
+        with self._lock:
+            frames, static = list(self._frame_ids), dict(self._static)
+        if None in frames or not static:
+            return None
+        try:
+            self._tf_root, poses = sensor_poses([static] * len(frames), frames)
+        except CoreError as error:
+            self.get_logger().info(f'waiting for /tf_static: {error}', throttle_duration_sec=5.0)
+            return None
+        self.get_logger().info(f'sensor poses from /tf_static, root frame {self._tf_root}')
         return poses
 
     # --- frames in ----------------------------------------------------------------------
 
     def _on_cloud(self, sensor: int, msg: PointCloud2) -> None:
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._tf_live:
+            self._frame_ids[sensor] = msg.header.frame_id
         try:
             points = pointcloud2_to_array(msg)
         except IngestError as error:
@@ -310,6 +344,14 @@ class IngestNode(StageNode):
 
     def _road_transform(self, sensor: int, points: np.ndarray) -> np.ndarray | None:
         if self._T is not None:
+            return self._T[sensor]
+        if self._tf_live:
+            self._T = self._live_tf_static()
+            if self._T is None:
+                self._drop('waiting for /tf_static')
+                return None
+            # Segmentation needs the sensors' poses before the first frame it sees.
+            self._status_pub.publish(self._status(finished=False))
             return self._T[sensor]
         try:
             plane = fit_ground_plane(np.stack([points['x'], points['y'], points['z']], axis=1))

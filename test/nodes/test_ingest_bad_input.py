@@ -148,7 +148,8 @@ def test_a_replay_that_fails_at_once_waits_for_its_recorder_however_late(
     (['rate:=-1.0'], 'rate must be >= 0'),
     (['required_status_subscribers:=-1'], 'required_status_subscribers must be >= 0'),
     (['sources:=["bag:/a", "topic:/b"]'], 'cannot mix recorded and live sources'),
-    (['sources:=["topic:/a", "topic:/b"]'], '2 live sensors need extrinsics'),
+    (['sources:=["velodyne_udp:127.0.0.1:2368", "velodyne_udp:127.0.0.1:2369"]'],
+     '2 live sensors need extrinsics'),
     # Two sensors of a bag without extrinsics: their poses come from the bag's /tf_static.
     (['sources:=["bag:/nope#/a", "bag:/nope#/b"]'], "Bag '/nope' does not exist"),
 ])
