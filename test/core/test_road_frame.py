@@ -81,3 +81,17 @@ def test_a_sensor_is_placed_in_the_root_of_the_static_transform_tree() -> None:
         transform_to_root(static, 'velodyne')
     with pytest.raises(CalibrationError, match='cycle'):
         transform_to_root({'a': ('b', pole), 'b': ('a', pole)}, 'a')
+
+
+def test_sensors_are_placed_only_where_they_hang_from_one_root() -> None:
+    from lidar_fhwa.core.road_frame import sensor_poses
+
+    upper = Extrinsics(0.0, -3.5, 6.0, 0.0, math.radians(45), math.radians(90)).matrix()
+    lower = Extrinsics(0.0, -3.0, 0.5).matrix()
+    tree = {'hap_upper': ('station', upper), 'hap_lower': ('station', lower)}
+    root, poses = sensor_poses([tree, tree], ['hap_upper', 'hap_lower'])
+    assert root == 'station'
+    assert np.allclose(poses[0], upper) and np.allclose(poses[1], lower)
+    apart = {'hap_upper': ('station', upper), 'hap_lower': ('map', lower)}
+    with pytest.raises(CalibrationError, match=r"different /tf_static roots: \['map', 'station'\]"):
+        sensor_poses([apart, apart], ['hap_upper', 'hap_lower'])
