@@ -205,19 +205,22 @@ class IngestNode(StageNode):
         with self._lock:
             self._static.update(static_transforms_of_messages([msg]))
 
-    def _live_tf_static(self) -> list | None:
-        """The sensors' poses once /tf_static holds every sensor's frame, else None."""
+    def _live_tf_static(self) -> tuple[list | None, str]:
+        """The sensors' poses once /tf_static holds every sensor's frame, else None and what
+        is missing."""
         with self._lock:
             frames, static = list(self._frame_ids), dict(self._static)
-        if None in frames or not static:
-            return None
+        if None in frames:
+            missing = self._specs[frames.index(None)].location
+            return None, f'no frame from {missing} yet, so its frame_id is unknown'
+        if not static:
+            return None, 'nothing received'
         try:
             self._tf_root, poses = sensor_poses([static] * len(frames), frames)
         except CoreError as error:
-            self.get_logger().info(f'waiting for /tf_static: {error}', throttle_duration_sec=5.0)
-            return None
+            return None, str(error)
         self.get_logger().info(f'sensor poses from /tf_static, root frame {self._tf_root}')
-        return poses
+        return poses, ''
 
     # --- frames in ----------------------------------------------------------------------
 
@@ -346,9 +349,9 @@ class IngestNode(StageNode):
         if self._T is not None:
             return self._T[sensor]
         if self._tf_live:
-            self._T = self._live_tf_static()
+            self._T, missing = self._live_tf_static()
             if self._T is None:
-                self._drop('waiting for /tf_static')
+                self._drop(f'waiting for /tf_static: {missing}')
                 return None
             # Segmentation needs the sensors' poses before the first frame it sees.
             self._status_pub.publish(self._status(finished=False))

@@ -102,7 +102,8 @@ def test_two_live_sensors_wait_for_tf_static_then_merge_in_its_root_frame(
             rclpy.spin_once(ros, timeout_sec=0.1)
         waiting = statuses[-1]
         assert waiting.frames_dropped >= 4 and not merged, node.poll()
-        assert any('waiting for /tf_static' in e for e in waiting.errors), waiting.errors
+        assert any('waiting for /tf_static: nothing received' in e for e in waiting.errors), (
+            waiting.errors)
         assert not waiting.sensor_poses
         tf_static.publish(tree)
         while time.monotonic() < deadline and not merged:
