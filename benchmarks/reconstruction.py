@@ -14,7 +14,10 @@ about 1 %; 10 % is the stress case of DESIGN.md). Per FHWA class it prints:
   the true mesh (Open3D RaycastingScene); the median over the points of a pass, then the
   median over passes;
 - the largest yaw error of a pass's frame poses;
-- the time of one `reconstruct` call on one core.
+- the time of one `reconstruct` call on one core; for ours also the time Open3D's
+  statistical outlier removal alone takes on the same pass (50 neighbours, 2 sigma, on each
+  frame the model used and once on the merged model): the floor that the issue's own steps
+  set under any registration.
 
 With ``--peers`` the same pipeline runs with its pairwise registration swapped for Open3D's
 point-to-plane ICP (yaw-projected, as the pose graph only keeps yaw) and, if installed,
@@ -152,6 +155,21 @@ def methods(with_peers: bool) -> list[tuple[str, Callable[..., RegistrationResul
     return found
 
 
+def outlier_removal_s(model: reconstruction.VehicleModel, simulated: SimulatedPass) -> float:
+    """CPU seconds of Open3D's remove_statistical_outlier (50, 2) on each frame the model
+    used and once on the model's points."""
+    import open3d as o3d
+
+    used = set(model.frame_stamps_ns.tolist())
+    clouds = [np.stack([f.points['x'], f.points['y'], f.points['z']], axis=1).astype(np.float64)
+              for f in simulated.frames if f.stamp_ns in used]
+    started = time.process_time()
+    for xyz in [*clouds, model.points]:
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz))
+        cloud.remove_statistical_outlier(nb_neighbors=50, std_ratio=2.0)
+    return time.process_time() - started
+
+
 def configured(items: list[str]) -> ReconstructionConfig:
     """ReconstructionConfig with FIELD=VALUE overrides; nested fields by dotted names."""
     config = ReconstructionConfig()
@@ -188,6 +206,7 @@ def main() -> None:
     print('| method | class | passes | frames (median) | length error median / p95 [m] '
           '| surface distance median [m] | yaw error max [deg] | time median [s] |')
     print('|---|---|---|---|---|---|---|---|')
+    floors: dict[int, list[float]] = {}
     for name, register in methods(args.peers):
         rows: dict[int, list[tuple[float, ...]]] = {}
         for fhwa_class, index, simulated in passes:
@@ -203,12 +222,18 @@ def main() -> None:
             rows.setdefault(fhwa_class, []).append((
                 abs(model.length_m - truth.length_m), surface_distance(model, simulated, scene),
                 yaw_error_deg(model, truth.direction), elapsed, model.frames_used))
+            if register is None:
+                floors.setdefault(fhwa_class, []).append(outlier_removal_s(model, simulated))
         for fhwa_class, values in rows.items():
             a = np.array(values)
             print(f'| {name} | {fhwa_class} | {len(a)} | {np.median(a[:, 4]):.0f} '
                   f'| {np.median(a[:, 0]):.3f} / {np.quantile(a[:, 0], 0.95):.3f} '
                   f'| {np.median(a[:, 1]):.3f} | {a[:, 2].max():.2f} | {np.median(a[:, 3]):.2f} |',
                   flush=True)
+    print('\n| class | Open3D outlier removal alone, the same frames and model: median [s] |')
+    print('|---|---|')
+    for fhwa_class, values in floors.items():
+        print(f'| {fhwa_class} | {np.median(values):.2f} |')
 
 
 if __name__ == '__main__':
