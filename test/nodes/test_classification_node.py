@@ -117,7 +117,8 @@ def test_the_shipped_dnn_and_the_rules_agree_on_a_tractor_trailer(ros, graph_env
 
 
 def test_the_dnn_overrides_the_rules_where_it_is_sure(ros, graph_env, tmp_path: Path) -> None:
-    """A classifier taught that this very vehicle is Class 10 says so, and is believed."""
+    """A classifier taught that this very vehicle is Class 14 (five axles, as read) says so, and
+    is believed."""
     import numpy as np
 
     from lidar_fhwa.core.bagging import BaggingConfig, train_bagging
@@ -135,15 +136,15 @@ def test_the_dnn_overrides_the_rules_where_it_is_sure(ros, graph_env, tmp_path: 
     rng = np.random.default_rng(0)
     others = mine + rng.normal(0, 1.0, (20, len(mine))).astype(np.float32)
     near = mine + rng.normal(0, 0.01, (20, len(mine))).astype(np.float32)
-    bag = train_bagging(np.concatenate([near, others]), [10] * 20 + [5] * 20,
+    bag = train_bagging(np.concatenate([near, others]), [14] * 20 + [5] * 20,
                         feature_set=EXTENDED_FEATURES,
                         config=BaggingConfig(members=2, hidden_units=32, epochs=40), seed=0)
     path = tmp_path / 'taught.safetensors'
     bag.save(path)
     classes, out = classify_over_dds(ros, graph_env, good, f'model_path:={path}',
                                      'min_dnn_score:=0.6')
-    assert [(c.fhwa_class, c.method, c.axle_count) for c in classes] == [(10, 'dnn', 5)], out
-    assert 'class 10 by dnn (rule: tractor and tandem semitrailer)' in out
+    assert [(c.fhwa_class, c.method, c.axle_count) for c in classes] == [(14, 'dnn', 5)], out
+    assert 'class 14 by dnn (rule: tractor and tandem semitrailer)' in out
 
 
 @pytest.mark.parametrize(('params', 'message'), [
