@@ -98,6 +98,8 @@ class _Builder:
     axles: list[Axle] = field(default_factory=list)
     carriage: CarriageTruth | None = None
     """The carriage, with ``rear_x_m`` before centring."""
+    trailer_from: tuple[int, int] | None = None
+    """A tractor and semitrailer's first trailer part and axle (indices as added)."""
 
     def add(self, name: str, mesh: Mesh, reflectivity: float) -> None:
         self.parts.append(Part(name, mesh, reflectivity))
@@ -740,6 +742,7 @@ def _semi(b: _Builder, rng: _Rng, *, kinds: tuple[str, ...], lengths_ft: tuple[f
     sleeper = not short and bool(rng.random() < 0.5)
     coupling = _tractor(b, rng, sleeper=sleeper, drive_axles=drive_axles, setback_m=setback,
                         floor_m=floor, nose_room_m=0.5 if kind == 'reefer' else 0.0)
+    b.trailer_from = (len(b.parts), len(b.axles))
     _semitrailer(b, rng, kind, coupling=coupling, length_m=length, setback_m=setback,
                  floor_m=floor, axle_count=trailer_axles, truth=truth, container_m=container)
 
@@ -790,8 +793,14 @@ def _truck_full_trailer(b: _Builder, rng: _Rng) -> None:
 
 # --- The templates ----------------------------------------------------------------------------
 
+_BODIES: dict[str, Callable[[_Builder, _Rng], None]] = {}
+"""Each template's recipe, for the draws that need more than its shape."""
+
+
 def _template(name: str, fhwa_class: int, description: str,
               body: Callable[[_Builder, _Rng], None]) -> Template:
+    _BODIES[name] = body
+
     def build(rng: _Rng) -> VehicleShape:
         b = _Builder()
         body(b, rng)
@@ -891,6 +900,27 @@ def draw_vehicle(template_name: str, rng: np.random.Generator) -> VehicleShape:
         msg = f'Unknown vehicle template {template_name!r}; known: {", ".join(sorted(TEMPLATES))}'
         raise SimConfigError(msg)
     return template.build(rng)
+
+
+def draw_tractor_semitrailer(template_name: str, rng: np.random.Generator,
+                             ) -> tuple[VehicleShape, int, int]:
+    """Draw a tractor and semitrailer of a named template, with the number of its parts and
+    of its axles (front to rear) that belong to the tractor: the rest turn with the trailer.
+
+    Raises:
+        SimConfigError: If no template has that name, or it draws no tractor and semitrailer.
+
+    """
+    template = TEMPLATES.get(template_name)
+    if template is None or template.fhwa_class != 9:
+        msg = f'{template_name!r} is not a Class 9 template; known: {templates_for_class(9)}'
+        raise SimConfigError(msg)
+    b = _Builder()
+    _BODIES[template_name](b, rng)
+    if b.trailer_from is None:
+        msg = f'{template_name!r} draws no tractor and semitrailer'
+        raise SimConfigError(msg)
+    return b.shape(template_name, 9), *b.trailer_from
 
 
 def draw_class(fhwa_class: int, rng: np.random.Generator) -> VehicleShape:

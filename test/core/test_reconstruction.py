@@ -118,6 +118,24 @@ def test_a_tractor_trailer_keeps_its_length_its_wheel_bottoms_and_its_top() -> N
     assert model.height_m == pytest.approx(sim.truth.height_m, abs=0.1)
 
 
+def test_a_tractor_and_trailer_articulating_on_a_curve_turn_with_it_and_keep_their_length(
+        ) -> None:
+    from lidar_fhwa.sim.articulated import articulated_pass
+
+    # A 53 ft van on a 300 m curve at 10 m/s: 2 degrees between the units, the pass turning
+    # about 4 degrees over the frames used.
+    sim = articulated_pass(0, 0, radius_m=300.0)
+    times = np.array([f.stamp_ns for f in sim.frames]) * 1e-9
+    sideways = np.polyfit(times, [np.mean(f.points['y']) for f in sim.frames], 1)[0]
+    model = reconstruct(VehiclePass(0, tuple(sim.frames), (1.01 * sim.truth.speed_mps, sideways),
+                                    0, 1, sim.truth.lateral_m))
+    assert model.length_m == pytest.approx(sim.truth.length_m, abs=0.15)
+    yaws = np.degrees(np.arctan2(model.frame_poses[:, 1, 0], model.frame_poses[:, 0, 0]))
+    assert np.ptp(yaws) > 2.0  # a straight pass of the same vehicle: 0.1
+    # Each frame is turned back onto the model by the curve's turn since the one before.
+    assert np.all(np.diff(yaws) < 0.0)
+
+
 @pytest.mark.parametrize('third', [0, 1, 2])
 def test_seven_missing_frames_in_any_third_leave_the_length(third: int) -> None:
     # The middle third is the hard one: beside the sensor the box truck shows only its flat
