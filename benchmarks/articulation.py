@@ -5,7 +5,8 @@
 
 Each pass is `lidar_fhwa.sim.articulated.articulated_pass` (a 53 ft van at 10 m/s, 6 m from
 a roadside VLP-32C); the straight one is the same draw on a curve of radius 1e9 m. Its
-frames go to `reconstruct` with the speed 1 % off and the mean sideways speed of its points.
+frames go to `reconstruct` with the speed 1 % off and the kingpin's position at each frame
+as the tracker's box centres.
 Per pass: the length error, the width, the axle count read, and the spread of the
 registered frame yaws against the curve's turn over the same frames.
 """
@@ -39,14 +40,13 @@ def main() -> None:
     print('|---|---|---|---|---|---|')
     for index in range(args.passes):
         for road, radius in (('curve', args.radius), ('straight', STRAIGHT_M)):
-            simulated = articulated_pass(0, index, radius_m=radius)
+            simulated, kingpins = articulated_pass(0, index, radius_m=radius)
             truth = simulated.truth
             times = np.array([f.stamp_ns for f in simulated.frames]) * 1e-9
-            mean_y = np.array([np.mean(f.points['y']) for f in simulated.frames])
-            sideways = float(np.polyfit(times, mean_y, 1)[0])
-            model = reconstruct(VehiclePass(index, tuple(simulated.frames),
-                                            (truth.speed_mps * 1.01, sideways), 0, 1,
-                                            truth.lateral_m), config)
+            velocity = np.polyfit(times, kingpins, 1)[0]
+            model = reconstruct(VehiclePass(
+                index, tuple(simulated.frames), (velocity[0] * 1.01, velocity[1]), 0, 1,
+                truth.lateral_m, centres_m=kingpins), config)
             axles = detect_axles(model.points, near=near_side(model.lateral_offset_m, 1))
             yaws = np.degrees(np.arctan2(model.frame_poses[:, 1, 0], model.frame_poses[:, 0, 0]))
             # The trailer's heading turns with its kingpin's x, which runs at the speed.

@@ -8,6 +8,11 @@ length further back: an articulation of about that length over R (2 degrees for 
 van at R = 300 m). Each sweep is cast with both units posed at its middle, moving straight
 along x within it: the few milliseconds in which the sensor's beam crosses the vehicle
 drift sideways by under 2 cm at the view's edges.
+
+Along with the pass comes the kingpin's road x-y at each frame, where a tracker following
+the vehicle's box would hand over its centre (`VehiclePass.centres_m`): a reconstruction
+given only a mean velocity takes the pass for a straight one, and its motion priors hold
+the frames to that line (0.3 m wide on a 300 m curve).
 """
 
 from __future__ import annotations
@@ -41,11 +46,13 @@ class _PosedVehicle(Vehicle):
 def articulated_pass(seed: int, index: int, *, radius_m: float, speed_mps: float = 10.0,
                      lateral_m: float = 6.0, sensor_height_m: float = 2.2,
                      template_name: str = 'tractor_53ft_van',
-                     config: DatasetConfig = DatasetConfig()) -> SimulatedPass:  # noqa: B008
+                     config: DatasetConfig = DatasetConfig(),  # noqa: B008
+                     ) -> tuple[SimulatedPass, np.ndarray]:
     """Simulate one tractor and semitrailer on a curve, driving along +x.
 
     Returns:
-        The pass, its truth that of the vehicle standing straight.
+        The pass, its truth that of the vehicle standing straight; and (F, 2) road x-y of
+        the kingpin at each frame's stamp [m].
 
     Raises:
         SimError: If the vehicle never showed ``config.min_points`` points in a frame.
@@ -66,6 +73,7 @@ def articulated_pass(seed: int, index: int, *, radius_m: float, speed_mps: float
     reach = config.view_half_length_m + shape.length_m / 2
     period = lidar.frame_period_s
     frames: list[Frame] = []
+    kingpins: list[tuple[float, float]] = []
     for sweep in range(int(np.ceil(2 * reach / (speed_mps * period))) + 1):
         start_s = sweep * period
         middle_s = start_s + period / 2
@@ -87,6 +95,8 @@ def articulated_pass(seed: int, index: int, *, radius_m: float, speed_mps: float
         road = xyz @ T[:3, :3].T + T[:3, 3]
         points['x'], points['y'], points['z'] = road[:, 0], road[:, 1], road[:, 2]
         frames.append(Frame(sim.frame.stamp_ns, points, 'road'))
+        at_stamp = -reach + kingpin_x + speed_mps * start_s
+        kingpins.append((at_stamp, lateral_m + at_stamp * at_stamp / (2 * radius_m)))
     if not frames:
         msg = f'Articulated pass {index} ({template_name}) never showed {config.min_points} points'
         raise SimError(msg)
@@ -97,7 +107,7 @@ def articulated_pass(seed: int, index: int, *, radius_m: float, speed_mps: float
         dual_tires=tuple(a.dual for a in shape.axles), speed_mps=speed_mps, direction=1,
         lateral_m=lateral_m, sensor_height_m=sensor_height_m,
         x_at_first_frame_m=-reach + speed_mps * frames[0].stamp_ns * 1e-9)
-    return SimulatedPass(frames, truth)
+    return SimulatedPass(frames, truth), np.array(kingpins)
 
 
 def _unit(shape: VehicleShape, parts: tuple[Part, ...], axles: tuple[Axle, ...], kingpin_x: float,

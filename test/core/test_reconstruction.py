@@ -124,11 +124,12 @@ def test_a_tractor_and_trailer_articulating_on_a_curve_turn_with_it_and_keep_the
 
     # A 53 ft van on a 300 m curve at 10 m/s: 2 degrees between the units, the pass turning
     # about 4 degrees over the frames used.
-    sim = articulated_pass(0, 0, radius_m=300.0)
+    sim, kingpins = articulated_pass(0, 0, radius_m=300.0)
     times = np.array([f.stamp_ns for f in sim.frames]) * 1e-9
-    sideways = np.polyfit(times, [np.mean(f.points['y']) for f in sim.frames], 1)[0]
-    model = reconstruct(VehiclePass(0, tuple(sim.frames), (1.01 * sim.truth.speed_mps, sideways),
-                                    0, 1, sim.truth.lateral_m))
+    velocity = np.polyfit(times, kingpins, 1)[0]
+    # The kingpin's track stands for the tracker's box centres.
+    model = reconstruct(VehiclePass(0, tuple(sim.frames), (1.01 * velocity[0], velocity[1]),
+                                    0, 1, sim.truth.lateral_m, centres_m=kingpins))
     assert model.length_m == pytest.approx(sim.truth.length_m, abs=0.15)
     yaws = np.degrees(np.arctan2(model.frame_poses[:, 1, 0], model.frame_poses[:, 0, 0]))
     assert np.ptp(yaws) > 2.0  # a straight pass of the same vehicle: 0.1
