@@ -128,3 +128,18 @@ def test_two_live_sensors_wait_for_tf_static_then_merge_in_its_root_frame(
         (0.0, -3.0, 6.0), (2.0, -3.0, 0.5)]
     assert 'sensor poses from /tf_static, root frame station' in out
     assert node.returncode == 0, out
+
+
+def test_the_built_tf2_messages_are_ros_jazzys() -> None:
+    """vendor/tf2_msgs against rosbags' copy of the Jazzy definitions: fields and constants."""
+    from rosbags.typesys import Stores, get_typestore
+    from tf2_msgs.msg import TF2Error, TFMessage
+
+    jazzy = get_typestore(Stores.ROS2_JAZZY).fielddefs
+    constants, fields = jazzy['tf2_msgs/msg/TF2Error']
+    assert {name: getattr(TF2Error, name) for name, _, _ in constants} == {
+        name: value for name, _, value in constants}
+    assert list(TF2Error.get_fields_and_field_types()) == [name for name, _ in fields]
+    assert [name for name, _ in jazzy['tf2_msgs/msg/TFMessage'][1]] == ['transforms']
+    assert TFMessage.get_fields_and_field_types() == {
+        'transforms': 'sequence<geometry_msgs/TransformStamped>'}
