@@ -10,21 +10,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 STAMP_NS = 1_780_000_000_000_000_000
-
-
-@pytest.fixture
-def ros():
-    import rclpy
-
-    rclpy.init()
-    node = rclpy.create_node('tf_static_feeder')
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown()
 
 
 def transform(parent: str, child: str, xyz: tuple[float, float, float],
