@@ -27,7 +27,6 @@
     ransac_inlier_m: 0.05            # a top point this close to the outline is an inlier [m]
     keypoint_candidates: 20          # data points tried for each top corner
     mls_radius_m: 0.06               # moving least squares: Gaussian neighbourhood radius [m]
-    mls_neighbours: 16               # ... and most neighbours a point
     min_floor_height_m: 0.5          # the floor's underside is higher (side skirts hang lower)
     roof_share: 0.5                  # a top interior covered over this share is a roof ...
     open_inside_m2: 0.5              # ... unless this much of the inside shows below it [m^2]

@@ -9,13 +9,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from lidar_fhwa.core.errors import ConfigError, InspectionError
 from lidar_fhwa.core.inspection import (
     CarriageMeasurement,
     InspectionConfig,
+    dust_echoes,
     inspect_carriage,
+    mls_smooth,
     point_at_pass_time,
+    smallest_eigenvector,
 )
 from lidar_fhwa.core.reconstruction import VehicleModel, yaw_pose
 from lidar_fhwa.eval.carriage_plot import carriage_frame_points, plot_carriage
@@ -166,6 +170,83 @@ def test_heavy_dust_is_removed_and_does_not_call_for_review() -> None:
     m = measured('heavy_dust')
     assert m.dust_removed > 0
     assert m.hausdorff_m < InspectionConfig().review_hausdorff_m
+
+
+def _wall(rng: np.random.Generator, noise_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """A 3 x 2 m wall on a 3 cm grid, turned 30 deg about z and tilted 10 deg, with
+    ``noise_m`` of noise along its normal; returns the points and the normal."""
+    u, v = np.meshgrid(np.arange(0, 3, 0.03), np.arange(0, 2, 0.03))
+    turn, tilt = np.radians(30), np.radians(10)
+    along = np.array([np.cos(turn), np.sin(turn), 0.0])
+    normal = np.array([-np.sin(turn) * np.cos(tilt), np.cos(turn) * np.cos(tilt), np.sin(tilt)])
+    up = np.cross(normal, along)
+    offset = rng.normal(0, noise_m, u.size) if noise_m else np.zeros(u.size)
+    wall = (np.array([5.0, -3.0, 1.0]) + u.ravel()[:, None] * along + v.ravel()[:, None] * up
+            + offset[:, None] * normal)
+    return wall, normal
+
+
+def test_moving_least_squares_puts_a_noisy_wall_back_on_its_plane() -> None:
+    rng = np.random.default_rng(4)
+    wall, normal = _wall(rng, 0.005)
+    lone = np.array([[20.0, 20.0, 20.0]])
+    xyz = np.vstack([wall, lone])
+    smooth, normals = mls_smooth(xyz, cKDTree(xyz).query_pairs(0.06, output_type='ndarray'), 0.06)
+    inner = np.ones(len(wall), bool)  # the wall's own edges tilt: the inside is judged
+    inner &= np.linalg.norm(wall - wall.mean(axis=0), axis=1) < 0.8
+    height = (smooth[:-1][inner] - wall.mean(axis=0)) @ normal
+    assert np.std((wall[inner] - wall.mean(axis=0)) @ normal) > 0.0045
+    assert np.std(height) < 0.002
+    turned = np.degrees(np.arccos(np.minimum(np.abs(normals[:-1][inner] @ normal), 1.0)))
+    assert np.median(turned) < 5.0  # 5 mm of noise across 6 cm turns a plane that much
+    assert np.array_equal(smooth[-1], lone[0])  # no neighbours: it stays
+    # Each point as the method says, one at a time: the plane of its neighbours within the
+    # radius, Gaussian-weighted, by numpy's eigh.
+    for k in rng.choice(len(wall), 50, replace=False):
+        near = xyz[np.linalg.norm(xyz - xyz[k], axis=1) <= 0.06]
+        w = np.exp(-2 * np.sum((near - xyz[k]) ** 2, axis=1) / 0.06 ** 2)
+        centre = w @ near / w.sum()
+        plane = np.linalg.eigh(((near - centre).T * w) @ (near - centre) / w.sum())[1][:, 0]
+        assert abs(abs(plane @ normals[k]) - 1.0) < 1e-9
+        assert np.allclose(smooth[k], xyz[k] - ((xyz[k] - centre) @ plane) * plane, atol=1e-9)
+
+
+@pytest.mark.parametrize('eigenvalues', [(1e-6, 2e-4, 9e-4), (1e-6, 1e-6, 1e-3),
+                                         (1e-6, 1e-3, 1e-3), (1e-3, 1e-3, 1e-3), (0, 0, 0)],
+                         ids=['plane', 'line', 'disc', 'ball', 'zero'])
+def test_the_smallest_eigenvector_is_numpys_for_planes_lines_and_balls(
+        eigenvalues: tuple[float, float, float]) -> None:
+    rng = np.random.default_rng(5)
+    turns = np.linalg.qr(rng.normal(size=(2000, 3, 3)))[0]
+    A = np.einsum('nij,j,nkj->nik', turns, eigenvalues, turns)
+    vector = smallest_eigenvector({(k, m): A[:, k, m] for k in range(3) for m in range(k, 3)})
+    assert np.allclose(np.linalg.norm(vector, axis=1), 1.0)
+    residual = np.einsum('nij,nj->ni', A, vector) - eigenvalues[0] * vector
+    # Two equal eigenvalues cost the closed form half its digits (arccos near its end).
+    assert np.abs(residual).max() < 1e-7 * max(max(eigenvalues), 1e-3)
+    if eigenvalues[0] < eigenvalues[1]:  # one such vector: numpy's, up to its sign
+        assert np.allclose(np.abs(np.einsum('nd,nd->n', vector, np.linalg.eigh(A)[1][:, :, 0])),
+                           1.0)
+
+
+def test_dust_is_the_points_with_few_neighbours_and_no_surface_point_is() -> None:
+    rng = np.random.default_rng(6)
+    wall, _ = _wall(rng, 0.002)
+    # Thinned to one point a voxel, a surface is a grid shaken within its cells.
+    wall += rng.uniform(-0.015, 0.015, wall.shape)
+    dust = rng.uniform((3.0, -5.0, -1.0), (9.0, 1.0, 4.0), (300, 3))
+    xyz = np.vstack([wall, dust])
+    tree = cKDTree(xyz)
+    pairs = tree.query_pairs(0.06, output_type='ndarray')
+    found = dust_echoes(xyz, tree, pairs, 8, 4.0, seed=0)
+    assert found[len(wall):].mean() > 0.95
+    assert found[:len(wall)].mean() < 0.01
+    # The threshold from a sample, and the pairs' shortcut: the same points as every point's
+    # eight nearest against the whole cloud's median and MAD.
+    mean = tree.query(xyz, 9)[0][:, 1:].mean(axis=1)
+    median = np.median(mean)
+    exact = mean > median + 4.0 * 1.4826 * np.median(np.abs(mean - median))
+    assert np.mean(found != exact) < 0.001
 
 
 def test_a_clean_pass_needs_no_review() -> None:
