@@ -353,8 +353,8 @@ def pairs_among(pairs: IndexArray, chosen: npt.NDArray[np.bool_]) -> IndexArray:
 
 DUST_SAMPLE = 5000
 """Points whose neighbour distances give the dust test's median and MAD. On three truck models
-of 140-190 k points here the threshold came within 0.5 % of the whole cloud's, and the dust
-within 60 points of the same."""
+(137-193 k points once thinned) the threshold came within 0.5 % of the whole cloud's, and the
+dust within 60 points of the same."""
 
 
 def dust_echoes(xyz: FloatArray, tree: cKDTree, pairs: IndexArray, neighbours: int,
