@@ -20,7 +20,7 @@
     prior_accel_sigma_mps2: 1.0      # smooth-motion prior: carries the speed past flat sides
     prior_lateral_sigma_m: 0.05      # sideways drift between two frames [m]
     prior_height_sigma_m: 0.005      # rise or fall between two frames [m]
-    prior_yaw_sigma_deg: 0.2         # turn between two frames [deg]
+    prior_yaw_sigma_deg: 0.2         # turn between two frames beyond the tracked path's [deg]
     robust_scale: 3.0                # Cauchy scale of the edge errors [sigmas]
     # Registration (pairwise FilterReg, coarse to fine) keeps the core's defaults; a nested
     # setting goes under its own name:

@@ -77,7 +77,9 @@ class ReconstructionConfig:
         max_frames: At most this many frames, spread evenly over the pass: a vehicle
             crawling past shows the same side hundreds of times, and each adds
             registrations but no new surface.
-        prior_yaw_sigma_deg: Turn allowed between two frames [deg].
+        prior_yaw_sigma_deg: Turn allowed between two frames [deg], beyond the turn of the
+            tracker's box centres where it handed them over (a path bending with the road),
+            else beyond none.
         robust_scale: Edges whose error is many times this many standard deviations fade
             out (Cauchy weights), so a confidently wrong registration (one wheel matched to
             the next across a gap) cannot bend the whole pass.
@@ -327,11 +329,17 @@ def reconstruct(vehicle_pass: VehiclePass,
             # Where the vehicle was at each frame, as far as the tracker knows: its box's
             # centre if it handed one over (a queue's stops included), else the mean motion.
             # (30 frames of a 68 s stop-and-go pass: a 15.8 m truck came out 86 m long.)
-            moved = (velocity * (times - times[reference])[:, None] if tracked is None
-                     else np.column_stack([tracked[kept] - tracked[kept[reference]],
-                                           np.zeros(len(kept))]))
-            poses = np.zeros((len(frames), 4))
-            poses[:, :3] = centres - centres[reference] - moved
+            # And how far it had turned: a box centre's track bends with the road, where
+            # the yaw prior alone, about no turn, held a 300 m curve's frames to half of it.
+            if tracked is None:
+                track = velocity * (times - times[reference])[:, None]
+                turn = np.zeros(len(kept))
+            else:
+                track = np.column_stack([tracked[kept], np.zeros(len(kept))])
+                # A track smoothed onto a straight line (the station's) has no turn to give.
+                turn = (np.zeros(len(kept)) if config.centre_sigma_m > 0
+                        else _track_headings(tracked[kept], velocity))
+            poses = _track_poses(centres - track, turn[reference] - turn, reference)
         # 3. Adjacent frames registered pairwise, with skip edges to bridge a bad one; the
         #    second pass starts close, so it skips the coarse stage.
         sparse = [voxel_downsample(c, config.registration.fine_voxel_m) for c in clouds]
@@ -440,6 +448,52 @@ def _smoothed_track(times: FloatArray, centres: FloatArray, config: Reconstructi
             weights = 1.0 / np.sqrt(1.0 + residual * residual)
         smoothed[:, axis] = fitted
     return smoothed
+
+
+def _track_headings(track: FloatArray, velocity: FloatArray) -> FloatArray:
+    """Each frame's heading along a tracked path [rad], from the tracker's direction.
+
+    The path's offset across that direction is fitted as a quadratic in the distance along
+    it (a circle's arc, over one pass), Cauchy-weighted against a box centre that strays
+    where only a corner shows. A path shorter than `MIN_TURN_PATH_M` turns nowhere.
+    """
+    speed = float(np.hypot(velocity[0], velocity[1]))
+    if speed == 0 or len(track) < 3:
+        return np.zeros(len(track))
+    along = velocity[:2] / speed
+    relative = track - track.mean(axis=0)
+    s, offset = relative @ along, relative @ np.array([-along[1], along[0]])
+    if np.ptp(s) < MIN_TURN_PATH_M:
+        return np.zeros(len(track))
+    design = np.column_stack([np.ones(len(s)), s, s * s])
+    weights = np.ones(len(s))
+    for _ in range(SMOOTHING_ITERATIONS):
+        coefficients = np.linalg.lstsq(design * weights[:, None], weights * offset,
+                                       rcond=None)[0]
+        residual = (design @ coefficients - offset) / TRACK_OUTLIER_M
+        weights = 1.0 / np.sqrt(1.0 + residual * residual)
+    return np.arctan(coefficients[1] + 2 * coefficients[2] * s)
+
+
+MIN_TURN_PATH_M = 5.0
+TRACK_OUTLIER_M = 0.1
+"""A box centre this far off the fitted path counts half (Cauchy weights)."""
+
+
+def _track_poses(offsets: FloatArray, yaws: FloatArray, reference: int) -> FloatArray:
+    """(F, 4) poses taking each frame's centred cloud onto the reference's, for a vehicle
+    that moved along a track and turned about it.
+
+    ``offsets`` are each frame's centroid less its track point; turned by its yaw about
+    that point, a frame lands on the reference.
+    """
+    c, s = np.cos(yaws), np.sin(yaws)
+    turned = np.column_stack([c * offsets[:, 0] - s * offsets[:, 1],
+                              s * offsets[:, 0] + c * offsets[:, 1], offsets[:, 2]])
+    poses = np.zeros((len(offsets), 4))
+    poses[:, :3] = turned - offsets[reference]
+    poses[:, 3] = yaws
+    return poses
 
 
 def _wheel_zone(xyz: FloatArray, inliers: npt.NDArray[np.int64], height_m: float) -> FloatArray:

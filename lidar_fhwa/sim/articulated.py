@@ -59,14 +59,8 @@ def articulated_pass(seed: int, index: int, *, radius_m: float, speed_mps: float
 
     """
     rng = np.random.default_rng([seed, index])
-    shape, tractor_parts, tractor_axles = draw_tractor_semitrailer(template_name, rng)
-    fifth_wheel = next(p for p in shape.parts if p.name == 'fifth_wheel')
-    kingpin_x = float(fifth_wheel.mesh.vertices[:, 0].mean())
-    trailer_axles = shape.axles[tractor_axles:]
-    # The trailer turns as its axle group tracks the lane.
-    trailer_arm = kingpin_x - float(np.mean([a.x_m for a in trailer_axles]))
-    units = [_unit(shape, shape.parts[:tractor_parts], shape.axles[:tractor_axles], kingpin_x),
-             _unit(shape, shape.parts[tractor_parts:], trailer_axles, kingpin_x)]
+    rig = _Rig.draw(template_name, rng)
+    shape = rig.shape
     lidar = make_lidar(config.model)
     mount = MountingPose(height_m=sensor_height_m)
     T = mount.T_road_sensor()
@@ -77,11 +71,8 @@ def articulated_pass(seed: int, index: int, *, radius_m: float, speed_mps: float
     for sweep in range(int(np.ceil(2 * reach / (speed_mps * period))) + 1):
         start_s = sweep * period
         middle_s = start_s + period / 2
-        x = -reach + kingpin_x + speed_mps * middle_s  # the kingpin's road x
-        headings = (math.atan(x / radius_m), math.atan((x - trailer_arm) / radius_m))
-        posed = tuple(Part(part.name, part.mesh.transformed(_yaw(heading), (0.0, 0.0, 0.0)),
-                           part.reflectivity)
-                      for unit, heading in zip(units, headings, strict=True) for part in unit)
+        x = -reach + rig.kingpin_x + speed_mps * middle_s  # the kingpin's road x
+        posed = rig.posed(x, radius_m)
         vehicle = _PosedVehicle(
             0, shape, lateral_m + x * x / (2 * radius_m),
             Trajectory.constant_speed(x - speed_mps * middle_s, speed_mps), posed=posed)
@@ -95,7 +86,7 @@ def articulated_pass(seed: int, index: int, *, radius_m: float, speed_mps: float
         road = xyz @ T[:3, :3].T + T[:3, 3]
         points['x'], points['y'], points['z'] = road[:, 0], road[:, 1], road[:, 2]
         frames.append(Frame(sim.frame.stamp_ns, points, 'road'))
-        at_stamp = -reach + kingpin_x + speed_mps * start_s
+        at_stamp = -reach + rig.kingpin_x + speed_mps * start_s
         kingpins.append((at_stamp, lateral_m + at_stamp * at_stamp / (2 * radius_m)))
     if not frames:
         msg = f'Articulated pass {index} ({template_name}) never showed {config.min_points} points'
@@ -108,6 +99,53 @@ def articulated_pass(seed: int, index: int, *, radius_m: float, speed_mps: float
         lateral_m=lateral_m, sensor_height_m=sensor_height_m,
         x_at_first_frame_m=-reach + speed_mps * frames[0].stamp_ns * 1e-9)
     return SimulatedPass(frames, truth), np.array(kingpins)
+
+
+@dataclass(frozen=True)
+class _Rig:
+    """A tractor and semitrailer as two units about the kingpin (the kingpin at the origin)."""
+
+    shape: VehicleShape
+    units: tuple[list[Part], list[Part]]
+    kingpin_x: float
+    trailer_arm_m: float
+    """From the kingpin back to the middle of the trailer's axle group [m]."""
+
+    @classmethod
+    def draw(cls, template_name: str, rng: np.random.Generator) -> _Rig:
+        shape, tractor_parts, tractor_axles = draw_tractor_semitrailer(template_name, rng)
+        fifth_wheel = next(p for p in shape.parts if p.name == 'fifth_wheel')
+        kingpin_x = float(fifth_wheel.mesh.vertices[:, 0].mean())
+        trailer_axles = shape.axles[tractor_axles:]
+        units = (_unit(shape, shape.parts[:tractor_parts], shape.axles[:tractor_axles],
+                       kingpin_x),
+                 _unit(shape, shape.parts[tractor_parts:], trailer_axles, kingpin_x))
+        arm = kingpin_x - float(np.mean([a.x_m for a in trailer_axles]))
+        return cls(shape, units, kingpin_x, arm)
+
+    def posed(self, x: float, radius_m: float) -> tuple[Part, ...]:
+        """Both units turned about the kingpin at road x ``x``: the tractor along the lane
+        there, the trailer along it where its axles are."""
+        headings = (math.atan(x / radius_m), math.atan((x - self.trailer_arm_m) / radius_m))
+        return tuple(Part(part.name, part.mesh.transformed(_yaw(heading), (0.0, 0.0, 0.0)),
+                          part.reflectivity)
+                     for unit, heading in zip(self.units, headings, strict=True)
+                     for part in unit)
+
+
+def articulated_outline(seed: int, index: int, *, radius_m: float, stamp_s: float,
+                        speed_mps: float = 10.0, lateral_m: float = 6.0,
+                        template_name: str = 'tractor_53ft_van',
+                        config: DatasetConfig = DatasetConfig(),  # noqa: B008
+                        ) -> np.ndarray:
+    """(N, 3) road x-y-z of the vertices of `articulated_pass`'s vehicle as it stands at
+    ``stamp_s`` after the first sweep's start: the truth of a curve's model, whose units
+    stand apart by the articulation, as a straight truth's outline does not."""
+    rig = _Rig.draw(template_name, np.random.default_rng([seed, index]))
+    x = (-(config.view_half_length_m + rig.shape.length_m / 2) + rig.kingpin_x
+         + speed_mps * stamp_s)
+    return np.concatenate([part.mesh.vertices for part in rig.posed(x, radius_m)]) + [
+        x, lateral_m + x * x / (2 * radius_m), 0.0]
 
 
 def _unit(shape: VehicleShape, parts: tuple[Part, ...], axles: tuple[Axle, ...], kingpin_x: float,

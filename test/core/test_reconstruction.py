@@ -122,19 +122,50 @@ def test_a_tractor_and_trailer_articulating_on_a_curve_turn_with_it_and_keep_the
         ) -> None:
     from lidar_fhwa.sim.articulated import articulated_pass
 
+    def model(radius_m: float) -> VehicleModel:
+        sim, kingpins = articulated_pass(0, 0, radius_m=radius_m)
+        times = np.array([f.stamp_ns for f in sim.frames]) * 1e-9
+        velocity = np.polyfit(times, kingpins, 1)[0]
+        # The kingpin's track stands for the tracker's box centres.
+        return reconstruct(VehiclePass(0, tuple(sim.frames),
+                                       (1.01 * velocity[0], velocity[1]), 0, 1,
+                                       sim.truth.lateral_m, centres_m=kingpins))
+
     # A 53 ft van on a 300 m curve at 10 m/s: 2 degrees between the units, the pass turning
-    # about 4 degrees over the frames used.
-    sim, kingpins = articulated_pass(0, 0, radius_m=300.0)
+    # 6.7 degrees over the frames used.
+    curve, straight = model(300.0), model(1e9)
+    yaws = np.degrees(np.arctan2(curve.frame_poses[:, 1, 0], curve.frame_poses[:, 0, 0]))
+    used = curve.frame_stamps_ns * 1e-9
+    reference = len(used) // 2
+    # Each frame is turned back onto the model by the curve's turn since the reference
+    # frame, within the 0.5 degrees (the yaw prior alone, about no turn: 2 degrees
+    # off at the ends).
+    turned = -np.degrees(10.0 * (used - used[reference]) / 300.0)
+    assert np.abs(yaws - yaws[reference] - turned).max() < 0.5
+    # The curve costs no length: as long as the same draw driven straight.
+    assert curve.length_m == pytest.approx(straight.length_m, abs=0.05)
+
+
+def test_box_centres_that_stray_across_a_straight_track_turn_no_frame() -> None:
+    from lidar_fhwa.sim.articulated import articulated_pass
+
+    sim, kingpins = articulated_pass(0, 1, radius_m=1e9)
     times = np.array([f.stamp_ns for f in sim.frames]) * 1e-9
     velocity = np.polyfit(times, kingpins, 1)[0]
-    # The kingpin's track stands for the tracker's box centres.
-    model = reconstruct(VehiclePass(0, tuple(sim.frames), (1.01 * velocity[0], velocity[1]),
-                                    0, 1, sim.truth.lateral_m, centres_m=kingpins))
-    assert model.length_m == pytest.approx(sim.truth.length_m, abs=0.15)
+    # Centres a few centimetres off the track, and up to a metre off in the first five
+    # frames the model uses (a fifth of the peak's points or more), as the vehicle entered
+    # the view and its box grew from the front corner.
+    strayed = kingpins + np.column_stack([np.zeros(len(kingpins)),
+                                          np.random.default_rng(0).normal(0, 0.05,
+                                                                          len(kingpins))])
+    counts = np.array([len(f.points) for f in sim.frames])
+    strayed[np.flatnonzero(counts >= 0.2 * counts.max())[:5], 1] += np.linspace(1.0, 0.2, 5)
+    model = reconstruct(VehiclePass(1, tuple(sim.frames), (1.01 * velocity[0], velocity[1]),
+                                    0, 1, sim.truth.lateral_m, centres_m=strayed))
     yaws = np.degrees(np.arctan2(model.frame_poses[:, 1, 0], model.frame_poses[:, 0, 0]))
-    assert np.ptp(yaws) > 2.0  # a straight pass of the same vehicle: 0.1
-    # Each frame is turned back onto the model by the curve's turn since the one before.
-    assert np.all(np.diff(yaws) < 0.0)
+    # The path's fit weighs those five down (weighed in full: 1.8 degrees).
+    assert np.ptp(yaws) < 0.4
+    assert model.length_m == pytest.approx(sim.truth.length_m, abs=0.25)
 
 
 @pytest.mark.parametrize('third', [0, 1, 2])
