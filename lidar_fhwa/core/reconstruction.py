@@ -15,9 +15,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from scipy.signal import find_peaks
 from scipy.spatial import cKDTree
 
 from ..io.frame import Frame
+from .axles import AxleConfig, lower_envelope
 from .checks import check_ranges, is_whole
 from .errors import CoreError, ReconstructionError
 from .registration import (
@@ -372,6 +374,9 @@ def reconstruct(vehicle_pass: VehiclePass,
     points = np.concatenate([merged @ T_vehicle_ref[:3, :3].T + T_vehicle_ref[:3, 3],
                              wheel_points[within]])
     sources = np.concatenate([sources, wheel_sources[within]])
+    lift = _lift_onto_wheels(points)
+    points[:, 2] += lift
+    T_vehicle_ref = yaw_pose(0.0, (0.0, 0.0, lift)) @ T_vehicle_ref
     adjacent = [e for e in edges if e.j == e.i + 1]
     extent = np.ptp(outline, axis=0)
     return VehicleModel(
@@ -872,6 +877,24 @@ def _matrix(pose: FloatArray) -> FloatArray:
 def _apply(pose: FloatArray, xyz: FloatArray) -> FloatArray:
     T = _matrix(pose)
     return xyz @ T[:3, :3].T + T[:3, 3]
+
+
+def _lift_onto_wheels(points: FloatArray) -> float:
+    """How far to lift a model whose wheels stand below the road frame's ground [m].
+
+    The road frame's ground is the plane the sensor was calibrated on; a far carriageway
+    that falls away beyond the median's crown lies below it (0.08 m and 0.21 m in the two
+    far lanes of the simulated highway, where fuel tanks 0.1 m above the plane were read
+    as wheels). Where two wheels' lowest points lie below the plane, the road there does,
+    and the model is lifted until the higher of the two lies on it. A road above the
+    plane is not lowered onto: a near lane's wheel bottoms are often not seen at all.
+    """
+    _, envelope = lower_envelope(points, AxleConfig.bin_m)
+    envelope = np.where(np.isnan(envelope), np.nanmax(envelope), envelope)
+    wheels, _ = find_peaks(-envelope, prominence=AxleConfig.min_prominence_m,
+                           width=AxleConfig.min_width_m / AxleConfig.bin_m)
+    bottoms = np.sort(envelope[wheels])
+    return float(max(-bottoms[1], 0.0)) if len(bottoms) >= 2 else 0.0
 
 
 def _vehicle_frame(xyz: FloatArray, velocity: FloatArray) -> FloatArray:

@@ -146,6 +146,33 @@ def test_a_tractor_and_trailer_articulating_on_a_curve_turn_with_it_and_keep_the
     assert curve.length_m == pytest.approx(straight.length_m, abs=0.05)
 
 
+def test_a_vehicle_on_a_road_below_the_calibrated_plane_is_lifted_onto_its_wheels() -> None:
+    from lidar_fhwa.core.axles import detect_axles, near_side
+
+    sim = simulated(9, 0)
+    truth = sim.truth
+
+    def model(drop_m: float) -> VehicleModel:
+        # The road there 0.2 m below the plane the sensor was calibrated on, as a far
+        # carriageway beyond the crown lies.
+        frames = []
+        for frame in sim.frames:
+            points = frame.points.copy()
+            points['z'] -= drop_m
+            frames.append(dataclasses.replace(frame, points=points))
+        return reconstruct(VehiclePass(3, tuple(frames), (truth.direction * truth.speed_mps,
+                                                          0.0), 0, truth.direction,
+                                       truth.lateral_m))
+
+    on_plane, below = model(0.0), model(0.2)
+    assert below.height_m == pytest.approx(on_plane.height_m, abs=0.03)
+    assert below.height_m == pytest.approx(truth.height_m, abs=0.1)
+    wheels = below.points[below.points[:, 2] < 0.1]
+    assert np.percentile(wheels[:, 2], 5) > -0.05
+    near = near_side(below.lateral_offset_m, below.direction)
+    assert detect_axles(below.points, near=near).count == len(truth.axle_positions_m)
+
+
 def test_box_centres_that_stray_across_a_straight_track_turn_no_frame() -> None:
     from lidar_fhwa.sim.articulated import articulated_pass
 
