@@ -890,6 +890,8 @@ def _lift_onto_wheels(points: FloatArray) -> float:
     plane is not lowered onto: a near lane's wheel bottoms are often not seen at all.
     """
     _, envelope = lower_envelope(points, AxleConfig.bin_m)
+    if np.isnan(envelope).all():
+        return 0.0
     envelope = np.where(np.isnan(envelope), np.nanmax(envelope), envelope)
     wheels, _ = find_peaks(-envelope, prominence=AxleConfig.min_prominence_m,
                            width=AxleConfig.min_width_m / AxleConfig.bin_m)

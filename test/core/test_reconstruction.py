@@ -164,8 +164,11 @@ def test_a_vehicle_on_a_road_below_the_calibrated_plane_is_lifted_onto_its_wheel
                                                           0.0), 0, truth.direction,
                                        truth.lateral_m))
 
-    on_plane, below = model(0.0), model(0.2)
+    on_plane, below, above = model(0.0), model(0.2), model(-0.1)
     assert below.height_m == pytest.approx(on_plane.height_m, abs=0.03)
+    # A road above the plane is not lowered onto: wheel bottoms a scan line missed look
+    # the same.
+    assert above.height_m == pytest.approx(on_plane.height_m + 0.1, abs=0.03)
     assert below.height_m == pytest.approx(truth.height_m, abs=0.1)
     wheels = below.points[below.points[:, 2] < 0.1]
     assert np.percentile(wheels[:, 2], 5) > -0.05
