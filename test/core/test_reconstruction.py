@@ -183,8 +183,8 @@ def test_box_centres_that_stray_across_a_straight_track_turn_no_frame() -> None:
     times = np.array([f.stamp_ns for f in sim.frames]) * 1e-9
     velocity = np.polyfit(times, kingpins, 1)[0]
     # Centres a few centimetres off the track, and up to a metre off in the first five
-    # frames the model uses (a fifth of the peak's points or more), as the vehicle entered
-    # the view and its box grew from the front corner.
+    # frames the model may use (those with a fifth of the peak's points or more), as the
+    # vehicle entered the view and its box grew from the front corner.
     strayed = kingpins + np.column_stack([np.zeros(len(kingpins)),
                                           np.random.default_rng(0).normal(0, 0.05,
                                                                           len(kingpins))])
