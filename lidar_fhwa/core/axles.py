@@ -180,15 +180,11 @@ def detect_axles(points: npt.ArrayLike, *, near: int,
         msg = f'axles need (N >= 3, 3) finite points, got shape {xyz.shape}'
         raise AxleError(msg)
     x0, envelope = lower_envelope(xyz, config.bin_m)
-    # An empty bin is no wheel. No smoothing where valleys are found: a wheel seen in few
-    # frames may touch the road in a single bin (a median of three lost 3 in 84 simulated
-    # axle counts), and where the scan lines hit a wheel bottom unevenly the deepest of its
-    # dips wins below. Only a floor is measured on the envelope with its gaps filled.
     envelope = np.where(np.isnan(envelope), np.nanmax(envelope), envelope)
+    # Only a floor is measured on the envelope with its gaps filled.
     gap = round(config.gap_m / config.bin_m)
     filled = grey_opening(envelope, size=gap + 1) if gap else envelope
-    valleys, _ = find_peaks(-envelope, prominence=config.min_prominence_m,
-                            width=config.min_width_m / config.bin_m)
+    valleys = wheel_valleys(envelope, config)
     contact_reach = int(config.contact_half_m / config.bin_m)
     floor_reach = int(config.floor_width_m[1] / config.bin_m) + 1
     wheels: list[tuple[float, float, bool]] = []  # bottom, axle, dual
@@ -211,6 +207,20 @@ def detect_axles(points: npt.ArrayLike, *, near: int,
             kept.append(wheel)
     kept.sort(key=lambda wheel: -wheel[1])
     return Axles(tuple(w[1] for w in kept), tuple(w[2] for w in kept))
+
+
+def wheel_valleys(envelope: FloatArray, config: AxleConfig = AxleConfig(),  # noqa: B008
+                  ) -> npt.NDArray[np.int64]:
+    """Bins of the envelope (empty bins filled with its highest) where a wheel may drop to
+    the road: dips at least ``min_prominence_m`` deep on both sides.
+
+    An empty bin is no wheel. No smoothing: a wheel seen in few frames may touch the road in
+    a single bin (a median of three lost 3 in 84 simulated axle counts), and where the scan
+    lines hit a wheel bottom unevenly the deepest of its dips wins.
+    """
+    valleys, _ = find_peaks(-envelope, prominence=config.min_prominence_m,
+                            width=config.min_width_m / config.bin_m)
+    return valleys
 
 
 def _floor(filled: FloatArray, k: int, bottom: float, reach: int, config: AxleConfig,

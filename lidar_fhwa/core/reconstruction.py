@@ -15,11 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import find_peaks
 from scipy.spatial import cKDTree
 
 from ..io.frame import Frame
-from .axles import AxleConfig, lower_envelope
+from .axles import AxleConfig, lower_envelope, wheel_valleys
 from .checks import check_ranges, is_whole
 from .errors import CoreError, ReconstructionError
 from .registration import (
@@ -893,9 +892,7 @@ def _lift_onto_wheels(points: FloatArray) -> float:
     if np.isnan(envelope).all():
         return 0.0
     envelope = np.where(np.isnan(envelope), np.nanmax(envelope), envelope)
-    wheels, _ = find_peaks(-envelope, prominence=AxleConfig.min_prominence_m,
-                           width=AxleConfig.min_width_m / AxleConfig.bin_m)
-    bottoms = np.sort(envelope[wheels])
+    bottoms = np.sort(envelope[wheel_valleys(envelope)])
     return float(max(-bottoms[1], 0.0)) if len(bottoms) >= 2 else 0.0
 
 
