@@ -283,14 +283,15 @@ def reconstruct(vehicle_pass: VehiclePass,
 
     Raises:
         ReconstructionError: If no frame of the pass has enough points, or
-            ``centres_m`` is not one x-y a frame.
+            ``centres_m`` is not one finite x-y a frame.
 
     """
     velocity = np.array([*vehicle_pass.velocity_mps, 0.0])
     tracked = vehicle_pass.centres_m
-    if tracked is not None and np.shape(tracked) != (len(vehicle_pass.frames), 2):
+    if tracked is not None and (np.shape(tracked) != (len(vehicle_pass.frames), 2)
+                                or not np.isfinite(tracked).all()):
         msg = (f'Track {vehicle_pass.track_id}: centres_m must be ({len(vehicle_pass.frames)}, '
-               f'2), one per frame, got shape {np.shape(tracked)}')
+               f'2) finite x-y, one per frame, got shape {np.shape(tracked)}')
         raise ReconstructionError(msg)
     if tracked is not None and config.centre_sigma_m > 0:
         all_times = np.array([f.stamp_ns - vehicle_pass.frames[0].stamp_ns

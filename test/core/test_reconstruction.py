@@ -267,6 +267,23 @@ def test_a_vehicle_that_stops_is_laid_out_where_the_tracker_saw_it() -> None:
           f'{guessed.length_m - length:+.2f} m with the mean speed')
     with pytest.raises(ReconstructionError, match=r'centres_m must be \(\d+, 2\)'):
         reconstruct(dataclasses.replace(as_pass(frames, mean_speed), centres_m=centres[1:]))
+    # A lost centre is a clear error, not a failed fit of the path's turn.
+    lost = np.array(centres, np.float64)
+    lost[len(lost) // 2] = np.nan
+    with pytest.raises(ReconstructionError, match='finite x-y'):
+        reconstruct(dataclasses.replace(as_pass(frames, mean_speed), centres_m=lost))
+
+
+def test_a_model_too_sparse_for_an_envelope_is_not_lifted() -> None:
+    import warnings
+
+    from lidar_fhwa.core.reconstruction import _lift_onto_wheels
+
+    # Three points, each alone in its bin along the vehicle: no envelope, no wheels.
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        assert _lift_onto_wheels(np.array([[0.0, 0.0, -0.3], [1.0, 0.0, -0.3],
+                                           [2.0, 0.0, -0.3]])) == 0.0
 
 
 def test_a_station_trucks_strays_of_its_tracker_centres_do_not_become_its_motion() -> None:
