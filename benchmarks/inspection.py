@@ -29,6 +29,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from lidar_fhwa.core.errors import CoreError
 from lidar_fhwa.core.inspection import inspect_carriage, point_at_pass_time
@@ -92,10 +93,13 @@ def run_pass(job: tuple[str, CarriageSpec, int, float]) -> Outcome:
     nan = dict.fromkeys(DIMENSIONS, math.nan)
     try:
         model = reconstruct_inspection_pass(inspection, speed_error=speed_error)
-        start = time.process_time()
-        m = inspect_carriage(model.points, near=inspection.near,
-                             motion_residual_m=model.motion_residual_m)
-        spent = time.process_time() - start
+        # One core: process_time counts every thread's, and OpenBLAS's spin idle for these
+        # small products (0.71 s against 0.44 s a model, the same wall time).
+        with threadpool_limits(1):
+            start = time.process_time()
+            m = inspect_carriage(model.points, near=inspection.near,
+                                 motion_residual_m=model.motion_residual_m)
+            spent = time.process_time() - start
     except CoreError as error:
         return Outcome(label, spec.open_top, nan, None, None, math.nan, True, (), str(error),
                        math.nan, 0)

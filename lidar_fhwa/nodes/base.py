@@ -33,6 +33,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 from rclpy.signals import SignalHandlerOptions
+from threadpoolctl import threadpool_limits
 
 # Sensor data: best effort, keep last 5 (DESIGN.md, "QoS").
 SENSOR_QOS = QoSProfile(
@@ -154,8 +155,20 @@ class StageNode(Node):
                 quiet_until = time.monotonic() + seconds
 
 
+def one_blas_thread() -> None:
+    """Keep OpenBLAS to one thread in this process.
+
+    The nodes' matrix products are (N, 3) by (3, 3): too small for BLAS's threads to share,
+    which then spin on the core another node needs. Measured here: `inspect_carriage` took
+    0.71 s of CPU a model with them and 0.44 s without, in the same wall time; the graph's
+    replay of a 60 s heavy-occlusion bag 144.6 s of CPU with them, 133.0 s without.
+    """
+    threadpool_limits(1, user_api='blas')
+
+
 def run_node(node_class: type[StageNode], args: list[str] | None = None) -> int:
     """Body of every node's `main()`: init, spin until finished or signalled, drain, exit."""
+    one_blas_thread()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
 
