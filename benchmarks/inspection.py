@@ -17,7 +17,8 @@ off (issue 4 measured 1 %), and measured by `inspect_carriage`. Two tables:
 2. The paper's four trucks (its Table 1) measured ``--repeats`` times each (new seed, speed
    and dust each time): mean and standard deviation of each dimension against the truth.
 
-Also the time of one `inspect_carriage` call (one core) and of the model it was given.
+Also the time of one `inspect_carriage` call (one core) and of the model it was given, and
+the time on about 1.2 M raw points of each paper truck (the issue's merged dual-Livox frame).
 """
 
 from __future__ import annotations
@@ -114,6 +115,35 @@ def run_pass(job: tuple[str, CarriageSpec, int, float]) -> Outcome:
                    m.needs_review, m.review_reasons, '', spent, len(model.points))
 
 
+RAW_POINTS = 1_200_000
+"""Points of the issue's merged dual-Livox frame (the paper's: about 1.2 M)."""
+
+
+def raw_points_time(spec: CarriageSpec, seed: int) -> tuple[int, float]:
+    """Points and CPU seconds (one core, the least of three runs) of `inspect_carriage` on a
+    pass's raw points, the densest sweeps until :data:`RAW_POINTS`, each point moved into the
+    vehicle frame by the truck's true motion at its own time: a frame as large as the issue's,
+    where the station's models hold about a third of that."""
+    inspection = simulate_inspection_pass(carriage_truck(spec), PassOptions(), seed=seed)
+    vehicle = inspection.vehicle
+    clouds = []
+    for frame in inspection.frames:
+        p = frame.points
+        xyz = np.stack([p['x'], p['y'], p['z']], axis=1).astype(np.float64)
+        at = vehicle.position_at(frame.stamp_ns * 1e-9 + p['time'].astype(np.float64))
+        clouds.append((xyz - at) @ vehicle.rotation())
+    clouds.sort(key=len, reverse=True)
+    count = int(np.searchsorted(np.cumsum([len(c) for c in clouds]), RAW_POINTS)) + 1
+    xyz = np.concatenate(clouds[:count])
+    spent = []
+    with threadpool_limits(1):
+        for _ in range(3):
+            start = time.process_time()
+            inspect_carriage(xyz, near=inspection.near)
+            spent.append(time.process_time() - start)
+    return len(xyz), min(spent)
+
+
 def share(flags: list[bool]) -> str:
     return f'{100 * np.mean(flags):.0f} % ({sum(flags)}/{len(flags)})' if flags else '-'
 
@@ -179,6 +209,9 @@ def main() -> None:
     timed = [o for o in outcomes if not o.failed]
     print(f'\ninspect_carriage: median {np.median([o.inspect_s for o in timed]):.2f} s CPU a '
           f'model of median {np.median([o.model_points for o in timed]) / 1e3:.0f} k points')
+    for k, (name, spec) in enumerate(PAPER_VEHICLES.items()):
+        points, seconds = raw_points_time(spec, args.seed * 10_000 + 1000 * (k + 1))
+        print(f'inspect_carriage on {points / 1e6:.2f} M raw points of {name}: {seconds:.2f} s CPU')
     for o in outcomes:
         if o.failed or (o.worst_m > REVIEW_ERROR_M and not o.needs_review):
             errors = {k: round(v, 3) for k, v in o.errors.items()}
