@@ -93,7 +93,10 @@ def _sections(score: Mapping[str, Any], *, markdown: bool) -> list[tuple[str, li
         named = {k: car[k] for k in ('length_m', 'width_m', 'height_m', 'floor_height_m',
                                      'tie_bars_x_m', 'rear_corner_m')}
         lines = _table(STATS_HEAD, _stats_rows(named), markdown=markdown)
-        lines += ['', f"{car['measured']}/{car['vehicles']} trucks with carriage truth measured; "
+        # None measured: most often a roadside graph, which has no inspection node.
+        none = ' (none: a roadside graph measures no carriage)' if not car['measured'] else ''
+        lines += ['', f"{car['measured']}/{car['vehicles']} trucks with carriage truth measured"
+                  f"{none}; "
                   f"{car['tie_bar_count_mismatch']} with a different number of tie bars; "
                   f"{car['over_10cm']} with a length, width or height over 10 cm off or "
                   f"missing, {car['over_10cm_unflagged']} of them not flagged for review; "

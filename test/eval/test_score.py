@@ -134,6 +134,18 @@ def test_null_fields_are_missing_not_errors_of_zero(truth, perfect_report) -> No
                                     'median_abs': None, 'p95_abs': None, 'max_abs': None}
 
 
+def test_a_report_with_no_carriage_says_a_roadside_graph_measures_none(truth,
+                                                                       perfect_report) -> None:
+    # The roadside graph has no inspection node: its trucks' carriages are all null.
+    summary = format_summary(score_report(perfect_report, truth))
+    assert '1/1 trucks with carriage truth measured; ' in summary
+    by_id(perfect_report, 5)['carriage'] = None
+    summary = format_summary(score_report(perfect_report, truth))
+    assert '0/1 trucks with carriage truth measured (none: a roadside graph' in summary
+    assert '1 with a length, width or height over 10 cm off or missing, 1 of them not flagged' \
+        in summary
+
+
 def test_wrong_axle_counts_and_spacings_are_counted_apart(truth, perfect_report) -> None:
     car = by_id(perfect_report, 1)
     car.update(axle_count=3, axle_spacings_m=[1.0, 1.0])
