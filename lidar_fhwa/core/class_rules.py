@@ -24,6 +24,11 @@ TANDEM_MAX_M = 2.44
 
 Range = tuple[float, float]
 
+FOOTPRINT = ('length_m', 'width_m')
+"""The sizes :meth:`ClassRule.allows` tests. Heights as well changed no class on the
+simulated sets and replays tried (the DNN's surest mistakes, Class 2 against 3, lie within
+both classes' heights)."""
+
 
 @dataclass(frozen=True)
 class VehicleMeasures:
@@ -79,6 +84,15 @@ class ClassRule:
                 and (self.groups is None or sum(self.groups) == count)
                 and (self.spacings_m is None or len(self.spacings_m) + 1 == count))
 
+    def allows(self, measures: VehicleMeasures) -> bool:
+        """Whether this rule's class could be the vehicle measured: its axle count where two
+        or more were read, and its footprint (length and width). Spacings and heights are
+        left to whoever judges the class."""
+        count = measures.axles.count
+        return ((count < 2 or self.allows_axle_count(count))
+                and all(getattr(self, k) is None or _within(getattr(measures, k), getattr(self, k))
+                        for k in FOOTPRINT))
+
     def matches(self, measures: VehicleMeasures, tandem_max_m: float) -> bool:
         axles = measures.axles
         groups, gaps = axle_groups(axles.spacings_m, tandem_max_m)
@@ -128,9 +142,10 @@ class RuleTable:
         """The first rule the vehicle matches, None if none does."""
         return next((r for r in self.rules if r.matches(measures, self.tandem_max_m)), None)
 
-    def allows_axle_count(self, fhwa_class: int, count: int) -> bool:
-        """Whether some rule of ``fhwa_class`` allows a vehicle with ``count`` axles."""
-        return any(r.fhwa_class == fhwa_class and r.allows_axle_count(count) for r in self.rules)
+    def allows(self, fhwa_class: int, measures: VehicleMeasures) -> bool:
+        """Whether some rule of ``fhwa_class`` allows the vehicle measured
+        (:meth:`ClassRule.allows`)."""
+        return any(r.fhwa_class == fhwa_class and r.allows(measures) for r in self.rules)
 
 
 def load_rule_table(path: str | Path) -> RuleTable:

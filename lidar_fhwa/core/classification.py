@@ -99,24 +99,27 @@ def classify_by_rules(model: VehicleModel, table: RuleTable,
                         rule=rule.name if rule else '', axles=axles)
 
 
-def fuse(by_rules: VehicleClass, dnn_scores: npt.ArrayLike, dnn_classes: Sequence[int],
-         out_of_domain: bool, table: RuleTable, config: ClassificationConfig) -> VehicleClass:
-    """The DNN's class where it is sure, in its domain and allows the axles read; else the
-    rules'.
+def fuse(by_rules: VehicleClass, measures: VehicleMeasures, dnn_scores: npt.ArrayLike,
+         dnn_classes: Sequence[int], out_of_domain: bool, table: RuleTable,
+         config: ClassificationConfig) -> VehicleClass:
+    """The DNN's class where it is sure, in its domain and its class allows the vehicle
+    measured; else the rules'.
 
     The classes are defined by their axles, and the axles are read from the wheels, which the
     DNN sees only through its features: where two or more were read and no rule of the DNN's
     class allows that many, the DNN is overruled (it called 5-axle tractors with their five
-    axles read Class 10, 6 axles, at 0.91, on a truck-scale mix of simulated passes). Where
-    the rules found no class, the DNN's best is taken however unsure: a class with a low
-    score says more than none, and the scores go out with it.
+    axles read Class 10, 6 axles, at 0.91, on a truck-scale mix of simulated passes). So it
+    is where no rule of its class allows the model's length and width: on a sparse far-lane
+    model it called an 8 m dump truck with its three axles read a motorcycle, at 0.99, and
+    the domain test, over the whole training set, let it. Where the rules found no class,
+    the DNN's best is taken however unsure: a class with a low score says more than none,
+    and the scores go out with it.
     """
     scores = np.zeros(CLASSES)
     scores[np.asarray(dnn_classes, np.int64) - 1] = np.asarray(dnn_scores, np.float64)
     best = int(np.argmax(scores)) + 1
-    count = by_rules.axles.count
     trusted = (scores[best - 1] >= config.min_dnn_score and not out_of_domain
-               and (count < 2 or table.allows_axle_count(best, count)))
+               and table.allows(best, measures))
     if not trusted and by_rules.fhwa_class != CLASS_UNKNOWN:
         return by_rules
     method = 'fused' if best == by_rules.fhwa_class else 'dnn'
@@ -145,4 +148,5 @@ def classify(model: VehicleModel, profile: npt.ArrayLike | None, table: RuleTabl
                                 height_m=model.height_m, feature_set=classifier.feature_set)
     scores = classifier.scores(features)[0]
     outside = bool(classifier.out_of_domain(features, config.max_feature_z)[0])
-    return fuse(by_rules, scores, classifier.classes, outside, table, config)
+    return fuse(by_rules, measures_of(model, axles), scores, classifier.classes, outside,
+                table, config)

@@ -238,11 +238,15 @@ def rule_classes(table: ModelTable, rules: RuleTable) -> list[int | None]:
     """The rule table's class of every row (None where not built or no rule matched)."""
     classes: list[int | None] = []
     for k in range(len(table.index)):
-        measures = VehicleMeasures(_axles(table, k), *(float(v) for v in table.size_m[k]),
-                                   lead_height_m=float(table.lead_height_m[k]))
-        rule = rules.classify(measures) if table.built[k] else None
+        rule = rules.classify(_measures(table, k)) if table.built[k] else None
         classes.append(None if rule is None else rule.fhwa_class)
     return classes
+
+
+def _measures(table: ModelTable, k: int) -> VehicleMeasures:
+    """Row k's size and axles, as the rules read them."""
+    return VehicleMeasures(_axles(table, k), *(float(v) for v in table.size_m[k]),
+                           lead_height_m=float(table.lead_height_m[k]))
 
 
 def _axles(table: ModelTable, k: int) -> Axles:
@@ -350,6 +354,7 @@ def fused_classes(table: ModelTable, rules: RuleTable, classifier: BaggingClassi
             continue
         fhwa_class = by_rules or CLASS_UNKNOWN
         result = VehicleClass(fhwa_class, (0.0,) * 14, 'rules', '', _axles(table, k))
-        fused = fuse(result, scores[k], classifier.classes, bool(outside[k]), rules, config)
+        fused = fuse(result, _measures(table, k), scores[k], classifier.classes,
+                     bool(outside[k]), rules, config)
         classes.append(fused.fhwa_class or None)
     return classes

@@ -173,7 +173,9 @@ def rules_result(fhwa_class: int) -> VehicleClass:
 ])
 def test_the_dnn_decides_where_it_is_sure_and_in_its_domain(
         rules: int, scores: list[float], outside: bool, expected: tuple[int, str]) -> None:
-    fused = fuse(rules_result(rules), scores, (5, 4), outside, TABLE, ClassificationConfig())
+    bus_sized = measures([5.0], 11.0, 3.2)  # a 2-axle bus or a 6-tyre single unit
+    fused = fuse(rules_result(rules), bus_sized, scores, (5, 4), outside, TABLE,
+                 ClassificationConfig())
     assert (fused.fhwa_class, fused.method) == expected
     assert sum(fused.class_scores) == pytest.approx(1.0)
     if expected[1] != 'rules':
@@ -183,17 +185,35 @@ def test_the_dnn_decides_where_it_is_sure_and_in_its_domain(
 def test_the_dnn_is_overruled_where_its_class_cannot_have_the_axles_read() -> None:
     # A tractor and tandem semitrailer with its five axles read: the DNN, sure of Class 10
     # (six or more axles), is overruled; sure of Class 9, it agrees.
-    axles = Axles((0.0, -5.5, -6.8, -16.0, -17.3), (False,) * 5)
-    by_rules = VehicleClass(9, (0.0,) * 14, 'rules', 'tractor and tandem semitrailer', axles)
-    assert TABLE.allows_axle_count(9, 5) and not TABLE.allows_axle_count(10, 5)
-    overruled = fuse(by_rules, [0.05, 0.95], (9, 10), False, TABLE, ClassificationConfig())
+    tractor = measures([5.5, 1.3, 9.2, 1.3], 20.0, 4.0)
+    by_rules = VehicleClass(9, (0.0,) * 14, 'rules', 'tractor and tandem semitrailer',
+                            tractor.axles)
+    assert TABLE.allows(9, tractor) and not TABLE.allows(10, tractor)
+    overruled = fuse(by_rules, tractor, [0.05, 0.95], (9, 10), False, TABLE,
+                     ClassificationConfig())
     assert (overruled.fhwa_class, overruled.method) == (9, 'rules')
-    agreed = fuse(by_rules, [0.95, 0.05], (9, 10), False, TABLE, ClassificationConfig())
+    agreed = fuse(by_rules, tractor, [0.95, 0.05], (9, 10), False, TABLE,
+                  ClassificationConfig())
     assert (agreed.fhwa_class, agreed.method) == (9, 'fused')
     # With no axles read, the axles contradict nothing: the size rule's class is overruled.
-    unread = VehicleClass(2, (0.0,) * 14, 'rules', 'car by size (axles unread)', Axles((), ()))
-    assert fuse(unread, [0.05, 0.95], (2, 3), False, TABLE,
+    car = measures([], 4.5, 1.5, width=1.8)
+    unread = VehicleClass(2, (0.0,) * 14, 'rules', 'car by size (axles unread)', car.axles)
+    assert fuse(unread, car, [0.05, 0.95], (2, 3), False, TABLE,
                 ClassificationConfig()).fhwa_class == 3
+
+
+def test_the_dnn_is_overruled_where_its_class_cannot_have_the_size_measured() -> None:
+    # A far-lane dump truck, its three axles read: the DNN was sure of a motorcycle (0.99,
+    # through the graph). No motorcycle rule allows an 8 m, 2.6 m wide vehicle with three
+    # axles; the rules' 3-axle single unit stands. Three axles read on a sedan, as long as
+    # a car: the DNN's Class 2 needs no rule with three axles (the car-by-size one).
+    truck = measures([4.2, 1.4], 8.0, 3.0)
+    by_rules = VehicleClass(6, (0.0,) * 14, 'rules', '3-axle single unit', truck.axles)
+    assert not TABLE.allows(1, truck) and TABLE.allows(6, truck)
+    fused = fuse(by_rules, truck, [0.99, 0.01], (1, 6), False, TABLE, ClassificationConfig())
+    assert (fused.fhwa_class, fused.method) == (6, 'rules')
+    assert TABLE.allows(2, measures([0.8, 2.0], 4.3, 1.3, width=1.9))
+    assert TABLE.allows(1, measures([], 2.2, 1.2, width=0.8))
 
 
 def test_a_model_without_a_lower_profile_is_classified_by_the_rules_alone() -> None:
