@@ -216,6 +216,22 @@ def test_the_dnn_is_overruled_where_its_class_cannot_have_the_size_measured() ->
     assert TABLE.allows(1, measures([], 2.2, 1.2, width=0.8))
 
 
+def test_with_no_rule_matched_the_dnn_picks_among_the_classes_that_allow_the_vehicle() -> None:
+    # A truncated 17 m truck, four axles read in no pattern a rule knows: the DNN's Class 2
+    # allows no such vehicle, its second choice (Class 8) does; where none allows it, the
+    # DNN's best however unsure.
+    truck = measures([3.7, 6.0, 3.6], 17.0, 4.0)
+    unmatched = VehicleClass(CLASS_UNKNOWN, (0.0,) * 14, 'rules', '', truck.axles)
+    assert TABLE.classify(truck) is None and TABLE.allows(8, truck)
+    fused = fuse(unmatched, truck, [0.6, 0.3, 0.1], (2, 8, 9), False, TABLE,
+                 ClassificationConfig())
+    assert (fused.fhwa_class, fused.method) == (8, 'dnn')
+    assert fused.class_scores[1] == 0.6 and fused.class_scores[7] == 0.3
+    wide = measures([3.7, 6.0, 3.6], 50.0, 4.0, width=9.0)
+    assert fuse(unmatched, wide, [0.6, 0.4], (2, 9), False, TABLE,
+                ClassificationConfig()).fhwa_class == 2
+
+
 def test_a_model_without_a_lower_profile_is_classified_by_the_rules_alone() -> None:
     from lidar_fhwa.core.bagging import BaggingConfig, train_bagging
     from lidar_fhwa.core.classification import classify
