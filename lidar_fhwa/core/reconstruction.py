@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from ..io.frame import Frame
@@ -364,6 +365,12 @@ def reconstruct(vehicle_pass: VehiclePass,
     # centres of a vehicle entering a close sensor's view drift sideways, and at the
     # inspection station a heading from them turned a trailer 7 degrees in its model.
     travel = registered.mean(axis=0)
+    own, own_outline = _own_parts(np.concatenate([merged, wheel_points]),
+                                  np.concatenate([sources, wheel_sources]), outline,
+                                  travel if travel @ velocity > 0 else velocity)
+    own_model, own_wheels = own[:len(merged)], own[len(merged):]
+    merged, sources, outline = merged[own_model], sources[own_model], outline[own_outline]
+    wheel_points, wheel_sources = wheel_points[own_wheels], wheel_sources[own_wheels]
     T_vehicle_ref = _vehicle_frame(outline, travel if travel @ velocity > 0 else velocity)
     outline = outline @ T_vehicle_ref[:3, :3].T + T_vehicle_ref[:3, 3]
     wheel_points = wheel_points @ T_vehicle_ref[:3, :3].T + T_vehicle_ref[:3, 3]
@@ -586,6 +593,51 @@ def _clean(xyz: FloatArray, sources: npt.NDArray[np.int32], config: Reconstructi
                             config.final_std_ratio)
     outline = xyz[strict]
     return xyz[keep], sources[keep], outline
+
+
+PART_CELL_M = 0.5
+"""Cells of the parts test: a part is the points of cells that touch (diagonals too), so
+gaps under about a cell join: a tractor and its trailer, a car and its drawbar."""
+PART_FRAME_SHARE = 0.2
+"""A part seen in fewer of the model's frames than this share is another object's."""
+
+
+def _own_parts(xyz: FloatArray, sources: npt.NDArray[np.int32], outline: FloatArray,
+               velocity: FloatArray) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+    """Which points belong to the vehicle's own parts: of ``xyz``, and of ``outline`` (some
+    of ``xyz``).
+
+    The tracker may hand over a frame or two holding a neighbour's points too (2 frames of
+    30 held an object 6.6 m off a box truck's side, in heavy traffic: the truck came out
+    6.75 m wide). A vehicle's parts show in many of its frames, and lie ahead of or behind
+    each other: a part seen in few frames is another object's only where it lies wholly
+    beside the largest part, which is always the vehicle's own (a far lane's flatbed deck,
+    seen in few frames apart from its tractor, lost 9.5 m).
+    """
+    if not len(xyz):
+        return np.ones(0, np.bool_), np.ones(len(outline), np.bool_)
+    origin = xyz.min(axis=0)
+    cells = np.floor((xyz - origin) / PART_CELL_M).astype(np.int64)
+    occupied = np.zeros(cells.max(axis=0) + 1, np.bool_)
+    occupied[tuple(cells.T)] = True
+    labels, count = ndimage.label(occupied, structure=np.ones((3, 3, 3)))
+    if count < 2:
+        return np.ones(len(xyz), np.bool_), np.ones(len(outline), np.bool_)
+    part = labels[tuple(cells.T)]
+    seen = np.unique(np.column_stack([part, sources]), axis=0)[:, 0]
+    share = np.bincount(seen, minlength=count + 1) / len(np.unique(sources))
+    heading = velocity[:2] / max(float(np.linalg.norm(velocity[:2])), 1e-9)
+    across = xyz[:, :2] @ np.array([-heading[1], heading[0]])
+    main = part == np.argmax(np.bincount(part, minlength=count + 1))
+    low, high = across[main].min(), across[main].max()
+    first = np.full(count + 1, np.inf)
+    last = np.full(count + 1, -np.inf)
+    np.minimum.at(first, part, across)
+    np.maximum.at(last, part, across)
+    beside = (first > high) | (last < low)
+    own = (share >= PART_FRAME_SHARE) | ~beside
+    at = np.floor((outline - origin) / PART_CELL_M).astype(np.int64)
+    return own[part], own[labels[tuple(at.T)]]
 
 
 def _supported(wheels: FloatArray, sources: npt.NDArray[np.int32], model: FloatArray,

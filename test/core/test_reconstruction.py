@@ -176,6 +176,26 @@ def test_a_vehicle_on_a_road_below_the_calibrated_plane_is_lifted_onto_its_wheel
     assert detect_axles(below.points, near=near).count == len(truth.axle_positions_m)
 
 
+def test_a_neighbours_points_in_two_frames_stay_out_of_the_model() -> None:
+    # The tracker handed over two frames holding a car 6.6 m to the side as well (heavy
+    # occlusion, seed 0: a box truck came out 6.75 m wide): here a copy of part of each of
+    # those frames, moved 6.6 m across the road.
+    sim = simulated(5, 1)
+    truth = sim.truth
+    frames = list(sim.frames)
+    for k in (len(frames) // 2, len(frames) // 2 + 1):
+        neighbour = frames[k].points[::3].copy()
+        neighbour['y'] += 6.6
+        frames[k] = dataclasses.replace(frames[k], points=np.concatenate([frames[k].points,
+                                                                          neighbour]))
+    model = reconstruct(as_pass(frames, truth.speed_mps, truth.direction))
+    clean = reconstruct(as_pass(sim.frames, truth.speed_mps, truth.direction))
+    assert model.width_m == pytest.approx(clean.width_m, abs=0.02)
+    assert model.width_m == pytest.approx(truth.width_m, abs=0.15)
+    assert np.ptp(model.points[:, 1]) < truth.width_m + 0.5
+    assert model.length_m == pytest.approx(clean.length_m, abs=0.05)
+
+
 def test_box_centres_that_stray_across_a_straight_track_turn_no_frame() -> None:
     from lidar_fhwa.sim.articulated import articulated_pass
 
