@@ -113,10 +113,11 @@ def fuse(by_rules: VehicleClass, measures: VehicleMeasures, dnn_scores: npt.Arra
     model it called an 8 m dump truck with its three axles read a motorcycle, at 0.99, and
     the domain test, over the whole training set, let it. Where the rules found no class,
     the DNN's best is taken however unsure: a class with a low score says more than none,
-    and the scores go out with it. Its best, that is, of the classes that allow the vehicle,
-    where it scores one: in four heavy-traffic replays it took four trucks, truncated by
-    occlusion and their axles misread, for a car, a light truck, a bus and a motorcycle;
-    the truck class they allow (Class 8) keeps them among the trucks a DOT counts.
+    and the scores go out with it. Its best, that is, among the classes that allow the
+    vehicle, if it scores any of them: in four heavy-traffic replays it took four trucks,
+    truncated by occlusion and their axles misread, for a car, a light truck, a bus and a
+    motorcycle; the truck class they allow (Class 8) keeps them among the trucks a DOT
+    counts.
     """
     scores = np.zeros(CLASSES)
     scores[np.asarray(dnn_classes, np.int64) - 1] = np.asarray(dnn_scores, np.float64)

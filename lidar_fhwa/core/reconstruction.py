@@ -365,13 +365,13 @@ def reconstruct(vehicle_pass: VehiclePass,
     # centres of a vehicle entering a close sensor's view drift sideways, and at the
     # inspection station a heading from them turned a trailer 7 degrees in its model.
     travel = registered.mean(axis=0)
+    heading = travel if travel @ velocity > 0 else velocity
     own, own_outline = _own_parts(np.concatenate([merged, wheel_points]),
-                                  np.concatenate([sources, wheel_sources]), outline,
-                                  travel if travel @ velocity > 0 else velocity)
+                                  np.concatenate([sources, wheel_sources]), outline, heading)
     own_model, own_wheels = own[:len(merged)], own[len(merged):]
     merged, sources, outline = merged[own_model], sources[own_model], outline[own_outline]
     wheel_points, wheel_sources = wheel_points[own_wheels], wheel_sources[own_wheels]
-    T_vehicle_ref = _vehicle_frame(outline, travel if travel @ velocity > 0 else velocity)
+    T_vehicle_ref = _vehicle_frame(outline, heading)
     outline = outline @ T_vehicle_ref[:3, :3].T + T_vehicle_ref[:3, 3]
     wheel_points = wheel_points @ T_vehicle_ref[:3, :3].T + T_vehicle_ref[:3, 3]
     # Wheels lie within the body's length: a low ghost a misregistered far frame leaves

@@ -50,8 +50,12 @@ def test_replay_as_fast_as_the_consumer_loses_no_frame(
         '  - {name: points_listener, entry: nodes.points_listener}\n'
         '  - {name: recorder, entry: lidar_fhwa.nodes.recorder, params: [config/recorder.yaml]}\n')
     report = tmp_path / 'report.json'
+    # The ingest waits for the listener's points and the recorder's status, as the replay
+    # graph's does: 30 frames at rate 0 are out in well under a second, and a recorder that
+    # matched after the ingest had finished reported 0 frames (once, in a loaded CI run).
     args = ['launch', str(script), '-p', f'ingest.sources=["bag:{ground_bag}"]',
             '-p', 'ingest.rate=0.0', '-p', 'ingest.required_subscribers=1',
+            '-p', 'ingest.required_status_subscribers=1',
             '-p', f'recorder.report_path={report}',
             '-p', f'recorder.records_path={tmp_path / "records.jsonl"}']
     done = run_cli(*args, *(['--in-process'] if in_process else []))
