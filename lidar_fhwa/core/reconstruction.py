@@ -624,17 +624,17 @@ def _own_parts(xyz: FloatArray, sources: npt.NDArray[np.int32], outline: FloatAr
     if count < 2:
         return np.ones(len(xyz), np.bool_), np.ones(len(outline), np.bool_)
     part = labels[tuple(cells.T)]
-    seen = np.unique(np.column_stack([part, sources]), axis=0)[:, 0]
+    # The frames each part shows in: one integer per (part, frame), a 1-D unique.
+    frames = int(sources.max()) + 1
+    seen = np.unique(part.astype(np.int64) * frames + sources) // frames
     share = np.bincount(seen, minlength=count + 1) / len(np.unique(sources))
     heading = velocity[:2] / max(float(np.linalg.norm(velocity[:2])), 1e-9)
     across = xyz[:, :2] @ np.array([-heading[1], heading[0]])
-    main = part == np.argmax(np.bincount(part, minlength=count + 1))
-    low, high = across[main].min(), across[main].max()
-    first = np.full(count + 1, np.inf)
-    last = np.full(count + 1, -np.inf)
-    np.minimum.at(first, part, across)
-    np.maximum.at(last, part, across)
-    beside = (first > high) | (last < low)
+    index = np.arange(count + 1)
+    first = np.asarray(ndimage.minimum(across, part, index))
+    last = np.asarray(ndimage.maximum(across, part, index))
+    main = int(np.argmax(np.bincount(part, minlength=count + 1)))
+    beside = (first > last[main]) | (last < first[main])
     own = (share >= PART_FRAME_SHARE) | ~beside
     at = np.floor((outline - origin) / PART_CELL_M).astype(np.int64)
     return own[part], own[labels[tuple(at.T)]]
