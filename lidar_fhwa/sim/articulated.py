@@ -71,7 +71,7 @@ def articulated_pass(seed: int, index: int, *, radius_m: float, speed_mps: float
     for sweep in range(int(np.ceil(2 * reach / (speed_mps * period))) + 1):
         start_s = sweep * period
         middle_s = start_s + period / 2
-        x = -reach + rig.kingpin_x + speed_mps * middle_s  # the kingpin's road x
+        x = rig.kingpin_road_x(middle_s, speed_mps, config)
         posed = rig.posed(x, radius_m)
         vehicle = _PosedVehicle(
             0, shape, lateral_m + x * x / (2 * radius_m),
@@ -86,7 +86,7 @@ def articulated_pass(seed: int, index: int, *, radius_m: float, speed_mps: float
         road = xyz @ T[:3, :3].T + T[:3, 3]
         points['x'], points['y'], points['z'] = road[:, 0], road[:, 1], road[:, 2]
         frames.append(Frame(sim.frame.stamp_ns, points, 'road'))
-        at_stamp = -reach + rig.kingpin_x + speed_mps * start_s
+        at_stamp = rig.kingpin_road_x(start_s, speed_mps, config)
         kingpins.append((at_stamp, lateral_m + at_stamp * at_stamp / (2 * radius_m)))
     if not frames:
         msg = f'Articulated pass {index} ({template_name}) never showed {config.min_points} points'
@@ -123,6 +123,12 @@ class _Rig:
         arm = kingpin_x - float(np.mean([a.x_m for a in trailer_axles]))
         return cls(shape, units, kingpin_x, arm)
 
+    def kingpin_road_x(self, time_s: float, speed_mps: float, config: DatasetConfig) -> float:
+        """The kingpin's road x at ``time_s`` after the first sweep's start: the rig starts
+        just out of view."""
+        reach = config.view_half_length_m + self.shape.length_m / 2
+        return -reach + self.kingpin_x + speed_mps * time_s
+
     def posed(self, x: float, radius_m: float) -> tuple[Part, ...]:
         """Both units turned about the kingpin at road x ``x``: the tractor along the lane
         there, the trailer along it where its axles are."""
@@ -142,8 +148,7 @@ def articulated_outline(seed: int, index: int, *, radius_m: float, stamp_s: floa
     ``stamp_s`` after the first sweep's start: the truth of a curve's model, whose units
     stand apart by the articulation, as a straight truth's outline does not."""
     rig = _Rig.draw(template_name, np.random.default_rng([seed, index]))
-    x = (-(config.view_half_length_m + rig.shape.length_m / 2) + rig.kingpin_x
-         + speed_mps * stamp_s)
+    x = rig.kingpin_road_x(stamp_s, speed_mps, config)
     return np.concatenate([part.mesh.vertices for part in rig.posed(x, radius_m)]) + [
         x, lateral_m + x * x / (2 * radius_m), 0.0]
 
