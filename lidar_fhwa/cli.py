@@ -41,28 +41,31 @@ def _supervise(script: object, overrides: dict[str, list[str]], in_process: bool
     return 0 if result.ok else 1
 
 
-def _load(script_name: str, only: Sequence[str] | None) -> object:
-    from lidar_fhwa.launch_script import LaunchScriptError, load_launch_script
+def _graph(script_name: str, items: Sequence[str], *, reconstruction_workers: int,
+           only: Sequence[str] | None = None) -> tuple[object, dict[str, list[str]]]:
+    """The launch script and its parameter overrides, the reconstruction run as that many
+    workers, then cut to ``only`` (which may name a worker: one host runs some of them)."""
+    from lidar_fhwa.launch_script import (
+        LaunchScriptError,
+        load_launch_script,
+        parse_param_overrides,
+        with_workers,
+    )
 
     try:
         script = load_launch_script(script_name, root=ROOT)
-        return script.only(only) if only else script
-    except LaunchScriptError as error:
-        raise UserError(str(error)) from error
-
-
-def _overrides(items: Sequence[str]) -> dict[str, list[str]]:
-    from lidar_fhwa.launch_script import LaunchScriptError, parse_param_overrides
-
-    try:
-        return parse_param_overrides(items)
+        overrides = parse_param_overrides(items)
+        if reconstruction_workers != 1:
+            script, overrides = with_workers(script, overrides, 'reconstruction',
+                                             reconstruction_workers)
+        return (script.only(only) if only else script), overrides
     except LaunchScriptError as error:
         raise UserError(str(error)) from error
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
-    script = _load(args.script, args.only)
-    overrides = _overrides(args.param)
+    script, overrides = _graph(args.script, args.param, only=args.only,
+                               reconstruction_workers=args.reconstruction_workers)
     if args.print_config:
         from lidar_fhwa.launch_script import ALL_NODES
         from lidar_fhwa.supervisor import node_command
@@ -106,7 +109,8 @@ def station_sources(source: str) -> list[str]:
 
 
 def replay(source: str, *, report: Path, topic: str | None, rate: float, in_process: bool,
-           extra: Sequence[str] = (), station: bool = False) -> int:
+           extra: Sequence[str] = (), station: bool = False,
+           reconstruction_workers: int = 1) -> int:
     records = report.with_suffix('.records.jsonl')
     records.unlink(missing_ok=True)
     # The recorder's model files of an earlier run would pass for this run's.
@@ -115,13 +119,12 @@ def replay(source: str, *, report: Path, topic: str | None, rate: float, in_proc
         sources = station_sources(source)
     else:
         sources = [f'ingest.sources=["{recorded_source(source, topic)}"]']
-    overrides = _overrides([
+    script, overrides = _graph('station_replay' if station else 'replay', [
         *sources, f'ingest.rate={rate}',
         f'recorder.report_path={report.resolve()}', f'recorder.records_path={records.resolve()}',
         *extra,
-    ])
-    code = _supervise(_load('station_replay' if station else 'replay', None), overrides,
-                      in_process)
+    ], reconstruction_workers=reconstruction_workers)
+    code = _supervise(script, overrides, in_process)
     if not report.exists():
         raise UserError(f'the replay wrote no report (exit code {code}); see the log above')
     from lidar_fhwa.eval.report import format_carriage_table, format_vehicle_table
@@ -140,7 +143,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if args.station and args.topic:
         raise UserError('--station reads every point topic of the bag: leave out --topic')
     return replay(args.bag, report=Path(args.report), topic=args.topic, rate=args.rate,
-                  in_process=args.in_process, extra=args.param, station=args.station)
+                  in_process=args.in_process, extra=args.param, station=args.station,
+                  reconstruction_workers=args.reconstruction_workers)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -558,6 +562,9 @@ def parser() -> argparse.ArgumentParser:
                        help='set a node parameter (value read as YAML)')
         p.add_argument('--in-process', action='store_true',
                        help='run every node in this process on one executor')
+        p.add_argument('--reconstruction-workers', type=int, default=1, metavar='N',
+                       help='reconstruction nodes side by side (reconstruction_0 ...), each '
+                            'building every Nth track: one per spare core')
 
     p = sub.add_parser('demo', help='replay the shipped sample bag')
     p.add_argument('--report', default='out/demo_report.json')

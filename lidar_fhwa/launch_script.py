@@ -17,7 +17,8 @@ A launch script lives in ``launch_scripts/`` at the repository root::
 unknown keys, wrong types, duplicate names and missing parameter files are
 errors, never warnings. ``parse_param_overrides`` turns command-line
 ``node.param=value`` items into the ``name:=value`` strings that follow
-``-p`` on a ROS 2 command line.
+``-p`` on a ROS 2 command line. ``with_workers`` runs one node as several
+side by side.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ __all__ = [
     "NodeSpec",
     "load_launch_script",
     "parse_param_overrides",
+    "with_workers",
 ]
 
 #: Key of ``parse_param_overrides``'s result for overrides that apply to every node.
@@ -263,3 +265,39 @@ def parse_param_overrides(items: Iterable[str]) -> dict[str, list[str]]:
             raise LaunchScriptError(msg)
         overrides.setdefault(node, []).append(f"{param}:={value}")
     return overrides
+
+
+def with_workers(script: LaunchScript, overrides: Mapping[str, Iterable[str]], name: str,
+                 workers: int) -> tuple[LaunchScript, dict[str, list[str]]]:
+    """``script`` with node ``name`` run as ``workers`` nodes side by side, and the overrides
+    for them.
+
+    The copies are ``name_0``, ``name_1`` ... in the node's place; each gets the overrides
+    given for ``name`` and its share of the input as the parameters ``workers`` and
+    ``worker_index``, which the node must split its input by (the reconstruction takes the
+    tracks whose id modulo ``workers`` is its index). One worker leaves the script as it is.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        msg = f"{script.path}: workers of {name!r} must be a whole number >= 1, got {workers!r}"
+        raise LaunchScriptError(msg)
+    spec = script.node(name)
+    result = {node: list(items) for node, items in overrides.items()}
+    if workers == 1:
+        return script, result
+    for path in spec.params:
+        # A section named for the node would reach none of its renamed copies.
+        sections = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        if isinstance(sections, Mapping) and {name, f"/{name}"} & set(sections):
+            msg = (f"{script.path}: cannot run {name!r} as {workers} workers: {path} sets it "
+                   f"by name; its workers need the wildcard section, /**")
+            raise LaunchScriptError(msg)
+    copies = [replace(spec, name=f"{name}_{k}") for k in range(workers)]
+    taken = [c.name for c in copies if c.name in script.names]
+    if taken:
+        msg = f"{script.path}: cannot run {name!r} as {workers} workers: {taken[0]!r} is taken"
+        raise LaunchScriptError(msg)
+    nodes = [c for node in script.nodes for c in (copies if node.name == name else [node])]
+    given = result.pop(name, [])
+    for k, copy in enumerate(copies):
+        result[copy.name] = [*given, f"workers:={workers}", f"worker_index:={k}"]
+    return replace(script, nodes=tuple(nodes)), result

@@ -13,6 +13,7 @@ from lidar_fhwa.launch_script import (
     NodeSpec,
     load_launch_script,
     parse_param_overrides,
+    with_workers,
 )
 
 REPLAY = """\
@@ -248,3 +249,59 @@ def test_param_override_values_keep_equals_signs_and_order() -> None:
 def test_malformed_param_overrides_are_rejected(item: str, match: str) -> None:
     with pytest.raises(LaunchScriptError, match=match):
         parse_param_overrides([item])
+
+
+def test_a_node_run_as_workers_becomes_copies_in_its_place_each_with_its_share(
+        root: Path) -> None:
+    write(root, REPLAY)
+    script = load_launch_script("replay", root=root)
+    overrides = parse_param_overrides(["detect.voxel=0.1", "recorder.report=r.json", "rate=2"])
+
+    parallel, given = with_workers(script, overrides, "detect", 3)
+
+    assert parallel.names == ("ingest", "detect_0", "detect_1", "detect_2", "recorder")
+    assert {parallel.node(f"detect_{k}").entry for k in range(3)} == {"lidar_fhwa.nodes.detect"}
+    assert given == {
+        "recorder": ["report:=r.json"],
+        ALL_NODES: ["rate:=2"],
+        **{f"detect_{k}": ["voxel:=0.1", "workers:=3", f"worker_index:={k}"] for k in range(3)},
+    }
+    # One host can run some of the workers.
+    assert parallel.only(["detect_1"]).names == ("detect_1",)
+    assert with_workers(script, overrides, "detect", 1) == (script, overrides)
+
+
+@pytest.mark.parametrize(
+    ("name", "workers", "match"),
+    [
+        ("detect", 0, r"workers of 'detect' must be a whole number >= 1, got 0"),
+        ("detect", 1.5, r"got 1.5"),
+        ("detect", True, r"got True"),
+        ("detetc", 2, r"no node 'detetc'; known nodes: ingest, detect, recorder"),
+    ],
+)
+def test_bad_workers_are_refused_by_name(root: Path, name: str, workers: object,
+                                         match: str) -> None:
+    write(root, REPLAY)
+    script = load_launch_script("replay", root=root)
+
+    with pytest.raises(LaunchScriptError, match=match):
+        with_workers(script, {}, name, workers)  # type: ignore[arg-type]
+
+
+def test_workers_whose_names_are_taken_are_refused(root: Path) -> None:
+    write(root, REPLAY.replace("name: recorder", "name: detect_1"))
+    script = load_launch_script("replay", root=root)
+
+    with pytest.raises(LaunchScriptError, match=r"as 2 workers: 'detect_1' is taken"):
+        with_workers(script, {}, "detect", 2)
+
+
+def test_workers_of_a_node_its_parameter_file_sets_by_name_are_refused(root: Path) -> None:
+    (root / "config" / "detect.yaml").write_text("detect:\n  ros__parameters: {voxel: 0.1}\n")
+    write(root, REPLAY.replace("entry: lidar_fhwa.nodes.detect",
+                               "entry: lidar_fhwa.nodes.detect\n    params: [config/detect.yaml]"))
+    script = load_launch_script("replay", root=root)
+
+    with pytest.raises(LaunchScriptError, match=r"detect.yaml sets it by name; its workers need"):
+        with_workers(script, {}, "detect", 2)

@@ -56,13 +56,13 @@ class ReconstructionConfig:
             accurate and twice as fast (benchmarks/reconstruction.py).
         max_source_points: Points of the moving frame a registration uses at most (evenly
             strided): the E-step's cost grows with them. The station's dense frames want
-            more (``config/station.yaml``): a side wall's end and the wheels are all that fix
-            the slide along it, and 1000 of 10 000 points held too few of them.
+            more (``config/station_reconstruction.yaml``): a side wall's end and the wheels
+            are all that fix the slide along it, and 1000 of 10 000 points held too few.
         reverse_check_m: Each registration is also run the other way, and an edge whose two
             directions disagree by more than this along the road [m] is left out, as
             ambiguous (0: one way only, half the time). The station sets it
-            (``config/station.yaml``): a closed box's rear half, seen before its rear face,
-            registered 0.32 m off one way and 0.01 m the other.
+            (``config/station_reconstruction.yaml``): a closed box's rear half, seen before
+            its rear face, registered 0.32 m off one way and 0.01 m the other.
         skip_edges: Each frame is also registered to the frames this many ahead (2, 3 ...):
             the pose graph then bridges a frame that registered badly.
         min_edge_fitness: A registration with a smaller inlier share is left out of the
@@ -95,9 +95,10 @@ class ReconstructionConfig:
         centre_sigma_m: How far a tracker's box centre strays from the vehicle's true
             position [m]; the centres are then smoothed with it under
             ``prior_accel_sigma_mps2`` before they become the motion priors (0: taken as
-            they are). The station sets it (``config/station.yaml``): its trucks are longer
-            than the sensors' view. At the roadside it made lengths worse (mean error 0.165
-            m against 0.141 m on the 63 vehicles of heavy_occlusion, seed 0), so it is off.
+            they are). The station sets it (``config/station_reconstruction.yaml``): its
+            trucks are longer than the sensors' view. At the roadside it made lengths worse
+            (mean error 0.165 m against 0.141 m on the 63 vehicles of heavy_occlusion, seed
+            0), so it is off.
 
     """
 

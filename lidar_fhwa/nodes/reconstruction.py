@@ -155,7 +155,7 @@ class ReconstructionNode(StageNode):
                   'build_ms_mean': round(1e3 * mean_s, 1),
                   'build_ms_max': round(1e3 * self._build_s_max, 1), **self._last}
         self._diag_pub.publish(diagnostics_msg(
-            self.get_clock().now().to_msg(), 'lidar_fhwa/reconstruction', values,
+            self.get_clock().now().to_msg(), f'lidar_fhwa/{self.get_name()}', values,
             warn=bool(self.drops.total or self.without_profile.total),
             message='; '.join(self.drops.lines() + self.without_profile.lines())))
 

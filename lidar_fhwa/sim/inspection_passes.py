@@ -54,16 +54,17 @@ DUST_MARGIN_M = 0.6
 STATION_RECONSTRUCTION = ReconstructionConfig(
     max_frames=15, voxel_m=0.02, max_source_points=3000, reverse_check_m=0.1,
     reskew_mps=0.05, centre_sigma_m=0.1, registration=RegistrationConfig(fine_voxel_m=0.04))
-"""Reconstruction for the station's dense dual-HAP frames, as ``config/station.yaml`` sets it:
-15 frames cover the carriage (a HAP frame holds 10-40 thousand of a truck's points) and 2 cm
-voxels keep the edges the inspection fits (with the defaults, 30 frames at 1 cm, a pass took
-20 s instead of 6 s here). Registered at 4 cm with 3000 source points, not 10 cm and 1000: a
-closed box's side wall leaves only its ends and the wheels to fix the slide along it, and
-closed boxes came out within 5 cm long in 7 of 8 passes, not 2. Each registration also runs
-the other way (``reverse_check_m``): the eighth had one that settled 0.32 m off, and all 8
-came out within 5 cm. The tracker's box centres are smoothed (``centre_sigma_m``): a truck
-longer than the view has its centre placed from whichever end shows, 0.2-0.6 m astray. A
-second de-skewing pass runs from 0.05 m/s off (``reskew_mps``): a speed 3 % off cost 4.3 cm of
+"""Reconstruction for the station's dense dual-HAP frames, as
+``config/station_reconstruction.yaml`` sets it: 15 frames cover the carriage (a HAP frame
+holds 10-40 thousand of a truck's points) and 2 cm voxels keep the edges the inspection
+fits (with the defaults, 30 frames at 1 cm, a pass took 20 s instead of 6 s here).
+Registered at 4 cm with 3000 source points, not 10 cm and 1000: a closed box's side wall
+leaves only its ends and the wheels to fix the slide along it, and closed boxes came out
+within 5 cm long in 7 of 8 passes, not 2. Each registration also runs the other way
+(``reverse_check_m``): the eighth had one that settled 0.32 m off, and all 8 came out
+within 5 cm. The tracker's box centres are smoothed (``centre_sigma_m``): a truck longer
+than the view has its centre placed from whichever end shows, 0.2-0.6 m astray. A second
+de-skewing pass runs from 0.05 m/s off (``reskew_mps``): a speed 3 % off cost 4.3 cm of
 length without it."""
 
 

@@ -11,6 +11,7 @@ import pytest
 from lidar_fhwa.io.model_points import read_model_pcd
 
 REAL = Path(__file__).resolve().parents[3] / 'shared' / 'data' / 'real'
+SAMPLE = Path(__file__).resolve().parents[2] / 'bags' / 'sample_roadside'
 VEHICLE_KEYS = {'id', 't_first', 't_last', 't_pass', 'direction', 'lateral_m', 'speed_mps',
                 'length_m', 'width_m', 'height_m', 'fhwa_class', 'class_scores', 'axle_count',
                 'axle_spacings_m', 'frames_used', 'reconstruction_rmse_m', 'carriage'}
@@ -120,3 +121,18 @@ def test_demo_prints_its_table_and_writes_a_report_of_the_schema(run_cli, tmp_pa
     assert f"track {truck['id']}: class 5 by fused" in done.stdout + done.stderr
     header = next(line for line in done.stdout.splitlines() if line.lstrip().startswith('id '))
     assert header.split()[-3:] == ['fhwa_class', 'axle_count', 'axle_spacings_m']
+
+
+def test_two_reconstruction_workers_build_each_vehicle_once(run_cli, tmp_path: Path) -> None:
+    report_path = tmp_path / 'report.json'
+    done = run_cli('replay', str(SAMPLE), '--report', str(report_path),
+                   '--reconstruction-workers', '2')
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out
+    vehicles = json.loads(report_path.read_text())['vehicles']
+    assert len(vehicles) == 2 and all(v['frames_used'] >= 5 for v in vehicles), vehicles
+    # Each worker built the tracks whose id modulo 2 is its index, and no other.
+    for k in (0, 1):
+        mine = sum(v['id'] % 2 == k for v in vehicles)
+        assert f'[reconstruction_{k}]: {mine} models of {mine} observations (0 dropped)' in out
+    assert 'reconstruction_1  stopped' in out, out

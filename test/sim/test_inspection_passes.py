@@ -134,10 +134,10 @@ def test_bad_options_and_shapes_without_a_carriage_are_refused() -> None:
 
 
 def test_the_station_graph_reconstructs_as_the_simulated_passes_do() -> None:
-    """``config/station.yaml`` gives the station's reconstruction node the settings the
-    benchmarks measure carriages with; a change to one must reach the other."""
-    station = Path(__file__).resolve().parents[2] / 'config' / 'station.yaml'
-    params = yaml.safe_load(station.read_text())['reconstruction']['ros__parameters']
+    """``config/station_reconstruction.yaml`` gives the station's reconstruction node the
+    settings the benchmarks measure carriages with; a change to one must reach the other."""
+    station = Path(__file__).resolve().parents[2] / 'config' / 'station_reconstruction.yaml'
+    params = yaml.safe_load(station.read_text())['/**']['ros__parameters']
     registration = params.pop('registration')
     assert params == {k: getattr(STATION_RECONSTRUCTION, k) for k in params}
     assert registration == {k: getattr(STATION_RECONSTRUCTION.registration, k)

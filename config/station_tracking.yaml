@@ -1,0 +1,12 @@
+# The tracking at the two-Livox HAP truck inspection station (launch_scripts/station.yaml):
+# what differs from config/tracking.yaml. A file of its own with the wildcard section, as
+# every node's: a node-named section would miss the workers of `--reconstruction-workers`
+# and win over command-line parameters. Station frame: x along the lane in the direction
+# of travel, y left, z up, origin on the ground at the lane centre abreast of the sensors.
+/**:
+  ros__parameters:
+    frame_id: station
+    roi_y_m: [-4.0, 4.0]             # the lane and its kerbs: not the booth or the far wall
+    # The object-type network learnt roadside VLP-32C views; an inspection lane carries
+    # trucks only, so every track goes on.
+    object_type_model: ""
