@@ -24,10 +24,15 @@ TANDEM_MAX_M = 2.44
 
 Range = tuple[float, float]
 
-FOOTPRINT = ('length_m', 'width_m')
-"""The sizes :meth:`ClassRule.allows` tests. Heights as well changed no class on the
-simulated sets and replays tried (the DNN's surest mistakes, Class 2 against 3, lie within
-both classes' heights)."""
+CAPPED_SIZES = ('length_m', 'width_m', 'height_m')
+"""The sizes whose upper ends :meth:`ClassRule.allows` tests. Only the upper ends: a model
+is seldom larger than its vehicle, often smaller (a roof a low sensor does not see, an end
+hidden by traffic), and a rule's lower end is drawn to keep rules apart in matching, not to
+say what a class can be. On 560 balanced passes (seed 14) the DNN was sure of cars for five
+SUVs taller than any car rule allows, and sure and right of buses for six school buses
+(9.8-10.4 m) shorter than the 2-axle bus rule's 10.5 m, which made them 6-tyre trucks; a
+coach whose roof went unseen measured 3.03 m tall, under the coach rule's 3.2 m (seed 11)."""
+
 
 
 @dataclass(frozen=True)
@@ -86,12 +91,12 @@ class ClassRule:
 
     def allows(self, measures: VehicleMeasures) -> bool:
         """Whether this rule's class could be the vehicle measured: its axle count where two
-        or more were read, and its footprint (length and width). Spacings and heights are
+        or more were read, and no size above the rule's (:data:`CAPPED_SIZES`). Spacings are
         left to whoever judges the class."""
         count = measures.axles.count
         return ((count < 2 or self.allows_axle_count(count))
-                and all(getattr(self, k) is None or _within(getattr(measures, k), getattr(self, k))
-                        for k in FOOTPRINT))
+                and all(getattr(self, k) is None or getattr(measures, k) <= getattr(self, k)[1]
+                        for k in CAPPED_SIZES))
 
     def matches(self, measures: VehicleMeasures, tandem_max_m: float) -> bool:
         axles = measures.axles

@@ -109,9 +109,10 @@ def fuse(by_rules: VehicleClass, measures: VehicleMeasures, dnn_scores: npt.Arra
     DNN sees only through its features: where two or more were read and no rule of the DNN's
     class allows that many, the DNN is overruled (it called 5-axle tractors with their five
     axles read Class 10, 6 axles, at 0.91, on a truck-scale mix of simulated passes). So it
-    is where no rule of its class allows the model's length and width: on a sparse far-lane
-    model it called an 8 m dump truck with its three axles read a motorcycle, at 0.99, and
-    the domain test, over the whole training set, let it. Where the rules found no class,
+    is where no rule of its class allows the model's size (``ClassRule.allows``): on a sparse
+    far-lane model it called an 8 m dump truck with its three axles read a motorcycle, at
+    0.99, and the domain test, over the whole training set, let it; and it was sure of cars
+    for SUVs taller than any car rule allows. Where the rules found no class,
     the DNN's best is taken however unsure: a class with a low score says more than none,
     and the scores go out with it. Its best, that is, among the classes that allow the
     vehicle, if it scores any of them: in four heavy-traffic replays it took four trucks,

@@ -216,6 +216,28 @@ def test_the_dnn_is_overruled_where_its_class_cannot_have_the_size_measured() ->
     assert TABLE.allows(1, measures([], 2.2, 1.2, width=0.8))
 
 
+def test_the_dnn_is_overruled_where_its_class_cannot_have_the_height_measured() -> None:
+    # An SUV, 1.8 m tall, its two axles read: the DNN was sure of a car (0.96, 560 simulated
+    # passes); no car rule allows that height, and the rules' Class 3 stands.
+    suv = measures([2.8], 4.9, 1.8, width=1.9)
+    by_rules = VehicleClass(3, (0.0,) * 14, 'rules', 'pickup, van or SUV', suv.axles)
+    assert not TABLE.allows(2, suv) and TABLE.allows(3, suv)
+    fused = fuse(by_rules, suv, [0.96, 0.04], (2, 3), False, TABLE, ClassificationConfig())
+    assert (fused.fhwa_class, fused.method) == (3, 'rules')
+
+
+def test_a_school_bus_shorter_than_the_bus_rule_is_the_dnns_bus() -> None:
+    # A 10.0 m school bus, two axles 5.4 m apart: too short for the 2-axle bus rule (from
+    # 10.5 m), so the rules say a 6-tyre single unit; the DNN, sure of a bus, decides: only
+    # a size above a class's rules rules the class out. A 2-axle box 3.8 m tall is no bus.
+    bus = measures([5.4], 10.0, 3.1, width=2.4)
+    by_rules = VehicleClass(5, (0.0,) * 14, 'rules', '2-axle 6-tyre single unit', bus.axles)
+    assert TABLE.classify(bus).fhwa_class == 5 and TABLE.allows(4, bus)
+    fused = fuse(by_rules, bus, [0.02, 0.98], (5, 4), False, TABLE, ClassificationConfig())
+    assert (fused.fhwa_class, fused.method) == (4, 'dnn')
+    assert not TABLE.allows(4, measures([5.4], 10.0, 3.8, width=2.5))
+
+
 def test_with_no_rule_matched_the_dnn_picks_among_the_classes_that_allow_the_vehicle() -> None:
     # A truncated 17 m truck, four axles read in no pattern a rule knows: the DNN's Class 2
     # allows no such vehicle, its second choice (Class 8) does; where none allows it, the
