@@ -54,6 +54,10 @@ rules:
 
   # Five axles.
   - {class: 9, name: tractor and tandem semitrailer, groups: [1, 2, 2]}
+  # Two tandems far apart on a long vehicle: a tractor and semitrailer whose steer axle showed
+  # no wheel (no class has a tandem in front; a twin-steer unit is shorter, Class 7 above).
+  - {class: 9, name: tractor and tandem semitrailer (steer axle unread), groups: [2, 2],
+     gaps_m: [[5.0, 14.0]], length_m: [12.0, 25.0]}
   - {class: 9, name: tractor and spread-tandem semitrailer, groups: [1, 2, 1, 1],
      gaps_m: [[2.5, 7.0], [5.0, 14.0], [2.45, 3.3]]}
   - {class: 14, name: straight truck and full trailer, groups: [1, 2, 1, 1]}

@@ -72,6 +72,15 @@ def test_each_class_is_read_from_its_axles_and_size(
     assert rule is not None and rule.fhwa_class == fhwa_class, rule
 
 
+def test_a_tractor_trailer_whose_steer_axle_showed_no_wheel_is_still_class_9() -> None:
+    # Its drive and trailer tandems read, the steer axle not: two tandems 8 m apart on a 19 m
+    # vehicle (a reefer of seed 12, a tanker and a container chassis of seed 14 went out as
+    # Class 8). A twin-steer unit has its two tandems closer, on a shorter body.
+    rule = TABLE.classify(measures([1.5, 7.9, 1.3], 19.0, 4.0))
+    assert rule is not None and rule.fhwa_class == 9 and 'steer axle unread' in rule.name
+    assert TABLE.classify(measures([1.8, 3.45, 1.45], 8.8, 3.5)).fhwa_class == 7
+
+
 def test_a_light_car_towing_is_class_2_even_behind_a_tall_trailer() -> None:
     towing = measures([2.7, 3.9], 9.5, 2.6, width=2.0, lead_height=1.5)
     assert TABLE.classify(towing).fhwa_class == 2
