@@ -24,14 +24,17 @@ TANDEM_MAX_M = 2.44
 
 Range = tuple[float, float]
 
-CAPPED_SIZES = ('length_m', 'width_m', 'height_m')
-"""The sizes whose upper ends :meth:`ClassRule.allows` tests. Only the upper ends: a model
-is seldom larger than its vehicle, often smaller (a roof a low sensor does not see, an end
-hidden by traffic), and a rule's lower end is drawn to keep rules apart in matching, not to
+SHORTFALL = {'length_m': 0.1, 'width_m': 1.0, 'height_m': 1.0}
+"""How far below a rule's lower end, as a share of it, :meth:`ClassRule.allows` still allows a
+size; above the upper end, not at all. A model is seldom larger than its vehicle, often
+smaller: a roof a low sensor does not see, a far side (any height or width short), an end
+hidden by traffic; and a rule's lower end is drawn to keep rules apart in matching, not to
 say what a class can be. On 560 balanced passes (seed 14) the DNN was sure of cars for five
 SUVs taller than any car rule allows, and sure and right of buses for six school buses
 (9.8-10.4 m) shorter than the 2-axle bus rule's 10.5 m, which made them 6-tyre trucks; a
-coach whose roof went unseen measured 3.03 m tall, under the coach rule's 3.2 m (seed 11)."""
+coach whose roof went unseen measured 3.03 m tall, under the coach rule's 3.2 m (seed 11).
+Lengths keep their lower ends, 10 % short: with none, a 10.6 m car and trailer, seven axles
+misread, went out as a 7-axle multi-trailer (Class 13, from 20 m; heavy occlusion, seed 1)."""
 
 
 
@@ -91,12 +94,13 @@ class ClassRule:
 
     def allows(self, measures: VehicleMeasures) -> bool:
         """Whether this rule's class could be the vehicle measured: its axle count where two
-        or more were read, and no size above the rule's (:data:`CAPPED_SIZES`). Spacings are
-        left to whoever judges the class."""
+        or more were read, and its size within the rule's, or short of it by no more than
+        :data:`SHORTFALL`. Spacings are left to whoever judges the class."""
         count = measures.axles.count
         return ((count < 2 or self.allows_axle_count(count))
-                and all(getattr(self, k) is None or getattr(measures, k) <= getattr(self, k)[1]
-                        for k in CAPPED_SIZES))
+                and all((bounds := getattr(self, k)) is None
+                        or (1 - short) * bounds[0] <= getattr(measures, k) <= bounds[1]
+                        for k, short in SHORTFALL.items()))
 
     def matches(self, measures: VehicleMeasures, tandem_max_m: float) -> bool:
         axles = measures.axles

@@ -247,6 +247,16 @@ def test_a_school_bus_shorter_than_the_bus_rule_is_the_dnns_bus() -> None:
     assert not TABLE.allows(4, measures([5.4], 10.0, 3.8, width=2.5))
 
 
+def test_a_length_far_short_of_a_class_rules_it_out() -> None:
+    # A 10.6 m car and trailer with seven axles misread (heavy occlusion, seed 1): with no
+    # lower ends the DNN's faint Class 13 score made it a multi-trailer, which starts at 20 m.
+    misread = measures([0.7, 1.6, 0.9, 1.5, 2.4, 1.4], 10.6, 1.4, width=2.1)
+    assert not TABLE.allows(13, misread)
+    # A roof or a far side unseen: any height or width short of a rule still allows it.
+    assert TABLE.allows(4, measures([7.8, 1.5], 13.9, 3.0))
+    assert TABLE.allows(2, measures([], 4.5, 1.4, width=0.9))
+
+
 def test_with_no_rule_matched_the_dnn_picks_among_the_classes_that_allow_the_vehicle() -> None:
     # A truncated 17 m truck, four axles read in no pattern a rule knows: the DNN's Class 2
     # allows no such vehicle, its second choice (Class 8) does; where none allows it, the
