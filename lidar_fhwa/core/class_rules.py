@@ -37,7 +37,6 @@ Lengths keep their lower ends, 10 % short: with none, a 10.6 m car and trailer, 
 misread, went out as a 7-axle multi-trailer (Class 13, from 20 m; heavy occlusion, seed 1)."""
 
 
-
 @dataclass(frozen=True)
 class VehicleMeasures:
     """What a rule can test: the axles and the model's size.
