@@ -286,7 +286,11 @@ def with_workers(script: LaunchScript, overrides: Mapping[str, Iterable[str]], n
         return script, result
     for path in spec.params:
         # A section named for the node would reach none of its renamed copies.
-        sections = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        try:
+            sections = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        except (OSError, yaml.YAMLError) as exc:
+            msg = f"{script.path}: cannot read parameter file {str(path)!r}: {exc}"
+            raise LaunchScriptError(msg) from exc
         if isinstance(sections, Mapping) and {name, f"/{name}"} & set(sections):
             msg = (f"{script.path}: cannot run {name!r} as {workers} workers: {path} sets it "
                    f"by name; its workers need the wildcard section, /**")

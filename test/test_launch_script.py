@@ -305,3 +305,13 @@ def test_workers_of_a_node_its_parameter_file_sets_by_name_are_refused(root: Pat
 
     with pytest.raises(LaunchScriptError, match=r"detect.yaml sets it by name; its workers need"):
         with_workers(script, {}, "detect", 2)
+
+
+def test_workers_of_a_node_with_a_broken_parameter_file_are_a_clear_error(root: Path) -> None:
+    (root / "config" / "detect.yaml").write_text("detect: [unclosed\n")
+    write(root, REPLAY.replace("entry: lidar_fhwa.nodes.detect",
+                               "entry: lidar_fhwa.nodes.detect\n    params: [config/detect.yaml]"))
+    script = load_launch_script("replay", root=root)
+
+    with pytest.raises(LaunchScriptError, match=r"cannot read parameter file .*detect.yaml"):
+        with_workers(script, {}, "detect", 2)
