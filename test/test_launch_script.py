@@ -297,21 +297,22 @@ def test_workers_whose_names_are_taken_are_refused(root: Path) -> None:
         with_workers(script, {}, "detect", 2)
 
 
-def test_workers_of_a_node_its_parameter_file_sets_by_name_are_refused(root: Path) -> None:
-    (root / "config" / "detect.yaml").write_text("detect:\n  ros__parameters: {voxel: 0.1}\n")
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        # A section named for the node would reach none of its renamed copies.
+        ("detect:\n  ros__parameters: {voxel: 0.1}\n",
+         r"detect.yaml sets it by name; its workers need"),
+        ("detect: [unclosed\n", r"cannot read parameter file .*detect.yaml"),
+    ],
+    ids=["set-by-name", "broken"],
+)
+def test_workers_of_a_node_whose_parameter_file_they_cannot_share_are_refused(
+        root: Path, text: str, match: str) -> None:
+    (root / "config" / "detect.yaml").write_text(text)
     write(root, REPLAY.replace("entry: lidar_fhwa.nodes.detect",
                                "entry: lidar_fhwa.nodes.detect\n    params: [config/detect.yaml]"))
     script = load_launch_script("replay", root=root)
 
-    with pytest.raises(LaunchScriptError, match=r"detect.yaml sets it by name; its workers need"):
-        with_workers(script, {}, "detect", 2)
-
-
-def test_workers_of_a_node_with_a_broken_parameter_file_are_a_clear_error(root: Path) -> None:
-    (root / "config" / "detect.yaml").write_text("detect: [unclosed\n")
-    write(root, REPLAY.replace("entry: lidar_fhwa.nodes.detect",
-                               "entry: lidar_fhwa.nodes.detect\n    params: [config/detect.yaml]"))
-    script = load_launch_script("replay", root=root)
-
-    with pytest.raises(LaunchScriptError, match=r"cannot read parameter file .*detect.yaml"):
+    with pytest.raises(LaunchScriptError, match=match):
         with_workers(script, {}, "detect", 2)
