@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from scipy import sparse
 from scipy.spatial import cKDTree
 from sklearn.mixture import GaussianMixture
 
@@ -271,10 +272,12 @@ def inspect_carriage(points: npt.ArrayLike,
         raise InspectionError(msg)
     # 1. Thinned to even density, then dust out.
     thin = voxel_thin(xyz, config.voxel_m)
-    tree = cKDTree(thin)
+    # Neither balanced nor compact: a third of the build time, and the queries no slower here.
+    tree = cKDTree(thin, balanced_tree=False, compact_nodes=False)
     pairs = tree.query_pairs(config.mls_radius_m, output_type='ndarray')
-    dust = dust_echoes(thin, tree, pairs, config.dust_neighbours, config.dust_mad_ratio,
-                       config.seed)
+    distance = pair_distances(thin, pairs)  # the dust test's and the smoothing's
+    dust = dust_echoes(thin, tree, pairs, distance, config.dust_neighbours,
+                       config.dust_mad_ratio, config.seed)
     reasons = ['motion'] if motion_residual_m > config.review_motion_m else []
     # 2. The carriage apart from the cab; ``near`` is the sign of y of the side the sensors see.
     # On the model's own points: thinned, the side band holds too few a bin to find a gap.
@@ -300,7 +303,8 @@ def inspect_carriage(points: npt.ArrayLike,
     local = _apply(np.linalg.inv(T), body)
     # 6. Smoothed, then the planes and edges; the carriage frame's origin goes below the
     #    middle of the rear edge.
-    smooth, normals = mls_smooth(local, pairs_among(pairs, in_body), config.mls_radius_m)
+    body_pairs, kept = pairs_among(pairs, in_body)
+    smooth, normals = mls_smooth(local, body_pairs, distance[kept], config.mls_radius_m)
     fit = _fit_box(smooth, normals, near, config)
     reasons += fit.reasons
     T = T @ _pose(0.0, fit.rear_x, fit.centre_y, 0.0)
@@ -336,19 +340,43 @@ def inspect_carriage(points: npt.ArrayLike,
 # --- 1. Dust ------------------------------------------------------------------------------
 
 def voxel_thin(xyz: FloatArray, voxel_m: float) -> FloatArray:
-    """The first point of each occupied voxel."""
-    keys = np.floor((xyz - xyz.min(axis=0)) / voxel_m).astype(np.int64)
-    span = keys.max(axis=0) + 1
-    _, first = np.unique((keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2],
-                         return_index=True)
-    return xyz[np.sort(first)]
+    """One point of each occupied voxel, in the voxels' order.
+
+    By numpy's default sort of the voxel keys, where ``np.unique(return_index=True)`` takes
+    a stable one, and by column: numpy reduces an (N, 3) array along its rows ten times
+    slower than each column. On 1.2 M raw points 0.03 s against 0.12 s here. The voxels'
+    order keeps neighbours near in memory for the gathers over neighbour pairs.
+    """
+    low = np.array([xyz[:, k].min() for k in range(3)])
+    keys = ((xyz - low) * (1 / voxel_m)).astype(np.int64)  # non-negative: truncation floors
+    span = [int(keys[:, k].max()) + 1 for k in range(3)]
+    key = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    order = np.argsort(key)
+    sorted_key = key[order]
+    return xyz[order[np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])]]
 
 
-def pairs_among(pairs: IndexArray, chosen: npt.NDArray[np.bool_]) -> IndexArray:
-    """The pairs whose points are both ``chosen``, renumbered as ``xyz[chosen]`` is."""
+def pairs_among(pairs: IndexArray, chosen: npt.NDArray[np.bool_],
+                ) -> tuple[IndexArray, npt.NDArray[np.bool_]]:
+    """The pairs whose points are both ``chosen``, renumbered as ``xyz[chosen]`` is, and
+    which of ``pairs`` they are."""
     number = np.cumsum(chosen) - 1
     both = np.take(chosen, pairs[:, 0]) & np.take(chosen, pairs[:, 1])
-    return np.take(number, pairs[both])
+    return np.take(number, pairs[both]), both
+
+
+def pair_distances(xyz: FloatArray, pairs: IndexArray) -> FloatArray:
+    """The distance between the two points of each pair [m]."""
+    # By coordinate, in place: on 2.2 M pairs 0.026 s here, where (P, 3) offsets took 0.04 s.
+    first, second = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
+    squared = np.zeros(len(pairs))
+    for column in xyz.T:
+        column = np.ascontiguousarray(column)
+        offset = column.take(second)
+        offset -= column.take(first)
+        offset *= offset
+        squared += offset
+    return np.sqrt(squared, out=squared)
 
 
 DUST_SAMPLE = 5000
@@ -357,15 +385,15 @@ DUST_SAMPLE = 5000
 dust within 60 points of the same."""
 
 
-def dust_echoes(xyz: FloatArray, tree: cKDTree, pairs: IndexArray, neighbours: int,
-                mad_ratio: float, seed: int) -> npt.NDArray[np.bool_]:
+def dust_echoes(xyz: FloatArray, tree: cKDTree, pairs: IndexArray, distance_m: FloatArray,
+                neighbours: int, mad_ratio: float, seed: int) -> npt.NDArray[np.bool_]:
     """Points whose mean distance to their ``neighbours`` nearest is far above the median
     point's: dust.
 
     Dust echoes are sparse where surfaces are dense; the threshold is the median plus
     ``mad_ratio`` robust deviations, which a dust cloud does not inflate. ``pairs`` holds
-    the pairs of points within some radius (:func:`mls_smooth`'s): they clear most points
-    of a surface, and only the rest are queried.
+    the pairs of points within some radius (:func:`mls_smooth`'s), ``distance_m`` their
+    lengths: they clear most points of a surface, and only the rest are queried.
     """
     k = min(neighbours, len(xyz) - 1)
     rng = np.random.default_rng(seed)
@@ -376,10 +404,9 @@ def dust_echoes(xyz: FloatArray, tree: cKDTree, pairs: IndexArray, neighbours: i
     threshold = median + mad_ratio * max(spread, 1e-6)
     # A point with k neighbours among the pairs has its k nearest there, and their mean is
     # at most the mean of all it has there.
-    distance = np.sqrt(_squared(_offsets(xyz, pairs)))
     count = np.bincount(pairs.ravel(), minlength=len(xyz))
-    total = (np.bincount(pairs[:, 0], distance, minlength=len(xyz))
-             + np.bincount(pairs[:, 1], distance, minlength=len(xyz)))
+    total = (np.bincount(pairs[:, 0], distance_m, minlength=len(xyz))
+             + np.bincount(pairs[:, 1], distance_m, minlength=len(xyz)))
     doubt = np.flatnonzero((count < k) | (total > threshold * count))
     dust = np.zeros(len(xyz), bool)
     dust[doubt] = tree.query(xyz[doubt], k + 1)[0][:, 1:].mean(axis=1) > threshold
@@ -596,46 +623,39 @@ def _kabsch_2d(src: FloatArray, dst: FloatArray,
 
 # --- 6. Smoothing and fits ----------------------------------------------------------------
 
-def mls_smooth(xyz: FloatArray, pairs: IndexArray, radius_m: float,
+def mls_smooth(xyz: FloatArray, pairs: IndexArray, distance_m: FloatArray, radius_m: float,
                ) -> tuple[FloatArray, FloatArray]:
     """Moving least squares (first order): each point projected onto the Gaussian-weighted
     plane of its neighbours; returns the points and that plane's unit normal.
 
     ``pairs`` holds each pair of points within ``radius_m`` once (scipy's
-    ``cKDTree.query_pairs``). A point with fewer than two neighbours stays where it is.
+    ``cKDTree.query_pairs``), ``distance_m`` their lengths (:func:`pair_distances`). A point
+    with fewer than two neighbours stays where it is.
     """
-    # Weighted sums over the pairs (the dust test's) by bincount, with offsets from the
-    # point, exact far from the origin: 0.2 s on 180 k points here, where the 16 nearest
-    # and (N, 16, 3) arrays took 0.7 s.
-    i, j = pairs.T
-    d = _offsets(xyz, pairs)
-    w = np.exp(-2 * _squared(d) / radius_m ** 2)
+    # The weighted sums of the neighbours' first and second moments as one sparse product
+    # (scipy's COO product, no conversion): 0.16 s on 215 k points and 2.2 M pairs here,
+    # where twenty bincounts over the pairs took 0.2 s, and the 16 nearest with (N, 16, 3)
+    # arrays 0.7 s on 180 k. Moments about one of the points keep the differences exact.
     n = len(xyz)
-
-    def both_ways(values: FloatArray, sign: float) -> FloatArray:
-        # Pair (i, j) adds ``values`` to i and ``sign * values`` to j (the offset turns).
-        return (np.bincount(i, values, minlength=n)
-                + sign * np.bincount(j, values, minlength=n))
-
-    weight = 1.0 + both_ways(w, 1.0)  # the point itself: offset 0, weight 1
-    mean = [both_ways(w * d[:, k], -1.0) / weight for k in range(3)]
-    cov = {(k, m): both_ways(w * d[:, k] * d[:, m], 1.0) / weight - mean[k] * mean[m]
-           for k in range(3) for m in range(k, 3)}
+    w = np.exp(-2 * (distance_m / radius_m) ** 2)
+    weights = sparse.coo_array((w, (pairs[:, 0], pairs[:, 1])), shape=(n, n))  # each pair once
+    centred = xyz - xyz[0]
+    upper = [(k, m) for k in range(3) for m in range(k, 3)]
+    moments = np.empty((n, 10))
+    moments[:, 0] = 1.0
+    moments[:, 1:4] = centred
+    for column, (k, m) in enumerate(upper, 4):
+        np.multiply(centred[:, k], centred[:, m], out=moments[:, column])
+    sums = weights @ moments + weights.T @ moments + moments  # the point itself: weight 1
+    sums /= sums[:, :1]
+    mean = sums[:, 1:4]
+    cov = {(k, m): sums[:, column] - mean[:, k] * mean[:, m]
+           for column, (k, m) in enumerate(upper, 4)}
     normal = smallest_eigenvector(cov)
-    smooth = xyz + np.einsum('dn,nd->n', np.array(mean), normal)[:, None] * normal
-    few = both_ways(np.ones(len(i)), 1.0) < 2
+    smooth = xyz + np.einsum('nd,nd->n', mean - centred, normal)[:, None] * normal
+    few = np.bincount(pairs.ravel(), minlength=n) < 2
     smooth[few] = xyz[few]
     return smooth, normal
-
-
-def _offsets(xyz: FloatArray, pairs: IndexArray) -> FloatArray:
-    """(P, 3) offsets from each pair's first point to its second."""
-    # np.take gathers rows a third faster than fancy indexing here.
-    return np.take(xyz, pairs[:, 1], axis=0) - np.take(xyz, pairs[:, 0], axis=0)
-
-
-def _squared(vectors: FloatArray) -> FloatArray:
-    return np.einsum('nd,nd->n', vectors, vectors)
 
 
 def smallest_eigenvector(a: dict[tuple[int, int], FloatArray]) -> FloatArray:
@@ -643,8 +663,9 @@ def smallest_eigenvector(a: dict[tuple[int, int], FloatArray]) -> FloatArray:
 
     ``a[k, m]`` (k <= m) holds entry (k, m) of each. The eigenvalue in closed form (Smith,
     1961), the vector as the longest cross product of two rows of A - lambda I; where those
-    rows are parallel (the two smallest eigenvalues equal) any vector normal to them. Three
-    times faster here than numpy's batched eigh, which loops over LAPACK calls.
+    rows are parallel (the two smallest eigenvalues equal) any vector normal to them. On
+    215 k matrices 0.02 s here, where numpy's batched eigh, which loops over LAPACK calls,
+    takes 0.18 s.
     """
     a00, a01, a02, a11, a12, a22 = (a[k] for k in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2),
                                                    (2, 2)))
@@ -654,25 +675,30 @@ def smallest_eigenvector(a: dict[tuple[int, int], FloatArray]) -> FloatArray:
     half_det = (b00 * (b11 * b22 - a12 ** 2) - a01 * (a01 * b22 - a12 * a02)
                 + a02 * (a01 * a12 - b11 * a02)) / (2 * np.where(p > 0, p, 1.0) ** 3)
     lowest = q + 2 * p * np.cos(np.arccos(np.clip(half_det, -1, 1)) / 3 + 2 * np.pi / 3)
-    rows = np.stack([np.stack([a00 - lowest, a01, a02], 1),
-                     np.stack([a01, a11 - lowest, a12], 1),
-                     np.stack([a02, a12, a22 - lowest], 1)], 1)
-    cross = np.stack([np.cross(rows[:, 0], rows[:, 1]), np.cross(rows[:, 0], rows[:, 2]),
-                      np.cross(rows[:, 1], rows[:, 2])], 1)
-    length = np.einsum('nkd,nkd->nk', cross, cross)
-    every = np.arange(len(q))
-    best = np.argmax(length, axis=1)
-    vector, longest = cross[every, best], length[every, best]
+    rows = ((a00 - lowest, a01, a02), (a01, a11 - lowest, a12), (a02, a12, a22 - lowest))
+    # Cross products and lengths by component: np.cross and einsum over (N, 3, 3) stacks
+    # took 0.05 s.
+    crosses = [_cross(rows[0], rows[1]), _cross(rows[0], rows[2]), _cross(rows[1], rows[2])]
+    lengths = [c[0] ** 2 + c[1] ** 2 + c[2] ** 2 for c in crosses]
+    best = np.argmax(np.stack(lengths), axis=0)
+    vector = np.stack([np.choose(best, [c[d] for c in crosses]) for d in range(3)], 1)
+    longest = np.choose(best, lengths)
     # Parallel rows: a vector normal to the longest row (any, for a zero matrix).
-    row_length = np.einsum('nkd,nkd->nk', rows, rows)
-    flat = longest <= 1e-10 * row_length.max(axis=1) ** 2
+    row_lengths = np.stack([r[0] ** 2 + r[1] ** 2 + r[2] ** 2 for r in rows])
+    row_length = row_lengths.max(axis=0)
+    flat = longest <= 1e-10 * row_length ** 2
     if flat.any():
-        row = rows[flat, np.argmax(row_length[flat], axis=1)]
+        which = np.argmax(row_lengths[:, flat], axis=0)
+        row = np.stack([np.choose(which, [r[d][flat] for r in rows]) for d in range(3)], 1)
         axis = np.eye(3)[np.argmin(np.abs(row), axis=1)]
         vector[flat] = np.cross(row, axis)
-        vector[flat & (row_length.max(axis=1) == 0)] = (0.0, 0.0, 1.0)
+        vector[flat & (row_length == 0)] = (0.0, 0.0, 1.0)
         longest = np.einsum('nd,nd->n', vector, vector)
     return vector / np.sqrt(longest)[:, None]
+
+
+def _cross(a: tuple[FloatArray, ...], b: tuple[FloatArray, ...]) -> tuple[FloatArray, ...]:
+    return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
 
 
 def half_density_edge(values: FloatArray, *, outward: int, bin_m: float = 0.005,

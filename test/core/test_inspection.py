@@ -18,6 +18,7 @@ from lidar_fhwa.core.inspection import (
     dust_echoes,
     inspect_carriage,
     mls_smooth,
+    pair_distances,
     point_at_pass_time,
     smallest_eigenvector,
 )
@@ -191,7 +192,8 @@ def test_moving_least_squares_puts_a_noisy_wall_back_on_its_plane() -> None:
     wall, normal = _wall(rng, 0.005)
     lone = np.array([[20.0, 20.0, 20.0]])
     xyz = np.vstack([wall, lone])
-    smooth, normals = mls_smooth(xyz, cKDTree(xyz).query_pairs(0.06, output_type='ndarray'), 0.06)
+    pairs = cKDTree(xyz).query_pairs(0.06, output_type='ndarray')
+    smooth, normals = mls_smooth(xyz, pairs, pair_distances(xyz, pairs), 0.06)
     inner = np.ones(len(wall), bool)  # the wall's own edges tilt: the inside is judged
     inner &= np.linalg.norm(wall - wall.mean(axis=0), axis=1) < 0.8
     height = (smooth[:-1][inner] - wall.mean(axis=0)) @ normal
@@ -238,7 +240,7 @@ def test_dust_is_the_points_with_few_neighbours_and_no_surface_point_is() -> Non
     xyz = np.vstack([wall, dust])
     tree = cKDTree(xyz)
     pairs = tree.query_pairs(0.06, output_type='ndarray')
-    found = dust_echoes(xyz, tree, pairs, 8, 4.0, seed=0)
+    found = dust_echoes(xyz, tree, pairs, pair_distances(xyz, pairs), 8, 4.0, seed=0)
     assert found[len(wall):].mean() > 0.95
     assert found[:len(wall)].mean() < 0.01
     # The threshold from a sample, and the pairs' shortcut: the same points as every point's
