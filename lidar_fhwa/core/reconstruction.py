@@ -396,7 +396,7 @@ def reconstruct(vehicle_pass: VehiclePass,
         frames_dropped=len(vehicle_pass.frames) - len(clouds),
         edge_fitness=np.array([e.fitness for e in adjacent]),
         edge_rmse=np.array([e.rmse_m for e in adjacent]),
-        length_m=float(extent[0]), width_m=float(extent[1]),
+        length_m=float(extent[0]), width_m=_width(outline, points),
         height_m=float(max(points[:, 2].max(), 0.0)),
         velocity_mps=vehicle_pass.velocity_mps, pass_time_ns=vehicle_pass.pass_time_ns,
         direction=vehicle_pass.direction, lateral_offset_m=vehicle_pass.lateral_offset_m)
@@ -594,6 +594,25 @@ def _clean(xyz: FloatArray, sources: npt.NDArray[np.int32], config: Reconstructi
                             config.final_std_ratio)
     outline = xyz[strict]
     return xyz[keep], sources[keep], outline
+
+
+FAR_SIDE_SHARE = 0.5
+"""The strict outline's width counts where it spans at least this share of the model's."""
+
+
+def _width(outline: FloatArray, points: FloatArray) -> float:
+    """Extent across the vehicle [m]: the strict outline's, unless it spans under
+    :data:`FAR_SIDE_SHARE` of the model's points.
+
+    The strict test keeps dense surfaces. Where the far side shows only in sparse end faces,
+    it keeps the near side alone: the sample bag's far-lane box truck, 2 s in view and
+    partly hidden by a car, came out 0.58 m wide where its model spans 2.39 m. On simulated
+    single passes the outline spans 0.70-1.0 of the model (413 of seeds 11 and 14,
+    motorcycles the least), and keeps its width.
+    """
+    across = float(np.ptp(outline[:, 1]))
+    model = float(np.ptp(points[:, 1]))
+    return across if across >= FAR_SIDE_SHARE * model else model
 
 
 PART_CELL_M = 0.5

@@ -196,6 +196,24 @@ def test_a_neighbours_points_in_two_frames_stay_out_of_the_model() -> None:
     assert model.length_m == pytest.approx(clean.length_m, abs=0.05)
 
 
+def test_a_box_truck_whose_far_side_shows_only_in_sparse_end_faces_keeps_its_width() -> None:
+    # The sample bag's far-lane box truck, partly hidden, came out 0.58 m wide: the strict
+    # outline kept its near side alone. Here every point over 0.3 m beyond the near side
+    # is thinned to one in three in each frame: 0.82 m wide before the fix.
+    sim = simulated(5, 1)
+    truth = sim.truth
+    frames = []
+    for frame in sim.frames:
+        y = np.abs(frame.points['y'])
+        beyond = y > y.min() + 0.3
+        keep = ~beyond | (np.arange(len(y)) % 3 == 0)
+        frames.append(dataclasses.replace(frame, points=frame.points[keep]))
+    model = reconstruct(VehiclePass(7, tuple(frames), (truth.direction * truth.speed_mps, 0.0),
+                                    0, truth.direction, truth.lateral_m))
+    assert model.width_m == pytest.approx(truth.width_m, abs=0.2)
+    assert model.length_m == pytest.approx(truth.length_m, abs=0.3)
+
+
 def test_box_centres_that_stray_across_a_straight_track_turn_no_frame() -> None:
     from lidar_fhwa.sim.articulated import articulated_pass
 
