@@ -272,7 +272,8 @@ def inspect_carriage(points: npt.ArrayLike,
         raise InspectionError(msg)
     # 1. Thinned to even density, then dust out.
     thin = voxel_thin(xyz, config.voxel_m)
-    # Neither balanced nor compact: a third of the build time, and the queries no slower here.
+    # Neither balanced nor compact: 0.018 s to build on 215 k points here, not 0.045 s, and
+    # the queries no slower.
     tree = cKDTree(thin, balanced_tree=False, compact_nodes=False)
     pairs = tree.query_pairs(config.mls_radius_m, output_type='ndarray')
     distance = pair_distances(thin, pairs)  # the dust test's and the smoothing's
@@ -344,7 +345,7 @@ def voxel_thin(xyz: FloatArray, voxel_m: float) -> FloatArray:
 
     By numpy's default sort of the voxel keys, where ``np.unique(return_index=True)`` takes
     a stable one, and by column: numpy reduces an (N, 3) array along its rows ten times
-    slower than each column. On 1.2 M raw points 0.03 s against 0.12 s here. The voxels'
+    slower than each column. On 1.27 M raw points 0.05 s against 0.13 s here. The voxels.
     order keeps neighbours near in memory for the gathers over neighbour pairs.
     """
     low = np.array([xyz[:, k].min() for k in range(3)])
@@ -633,13 +634,14 @@ def mls_smooth(xyz: FloatArray, pairs: IndexArray, distance_m: FloatArray, radiu
     with fewer than two neighbours stays where it is.
     """
     # The weighted sums of the neighbours' first and second moments as one sparse product
-    # (scipy's COO product, no conversion): 0.16 s on 215 k points and 2.2 M pairs here,
-    # where twenty bincounts over the pairs took 0.2 s, and the 16 nearest with (N, 16, 3)
-    # arrays 0.7 s on 180 k. Moments about one of the points keep the differences exact.
+    # (scipy's COO product, each pair once and its transpose, no conversion): 0.06 s on 215 k
+    # points and 2.2 M pairs here, where twenty bincounts over the pairs took 0.16 s, and the
+    # 16 nearest with (N, 16, 3) arrays 0.7 s on 180 k. Moments about one of the points keep
+    # the differences exact.
     n = len(xyz)
     w = np.exp(-2 * (distance_m / radius_m) ** 2)
-    weights = sparse.coo_array((w, (pairs[:, 0], pairs[:, 1])), shape=(n, n))  # each pair once
-    centred = xyz - xyz[0]
+    weights = sparse.coo_array((w, (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    centred = xyz - xyz[:1]
     upper = [(k, m) for k in range(3) for m in range(k, 3)]
     moments = np.empty((n, 10))
     moments[:, 0] = 1.0
