@@ -607,8 +607,8 @@ def _width(outline: FloatArray, points: FloatArray) -> float:
     The strict test keeps dense surfaces. Where the far side shows only in sparse end faces,
     it keeps the near side alone: the sample bag's far-lane box truck, 2 s in view and
     partly hidden by a car, came out 0.58 m wide where its model spans 2.39 m. On simulated
-    single passes the outline spans 0.70-1.0 of the model (413 of seeds 11 and 14,
-    motorcycles the least), and keeps its width.
+    single passes the outline spans 0.70-1.0 of the model (seed 11's 140 and 273 of seed
+    14's, motorcycles the least), and keeps its width.
     """
     across = float(np.ptp(outline[:, 1]))
     model = float(np.ptp(points[:, 1]))
