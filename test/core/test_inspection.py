@@ -21,6 +21,7 @@ from lidar_fhwa.core.inspection import (
     pair_distances,
     point_at_pass_time,
     smallest_eigenvector,
+    voxel_thin,
 )
 from lidar_fhwa.core.reconstruction import VehicleModel, yaw_pose
 from lidar_fhwa.eval.carriage_plot import carriage_frame_points, plot_carriage
@@ -229,6 +230,20 @@ def test_the_smallest_eigenvector_is_numpys_for_planes_lines_and_balls(
     if eigenvalues[0] < eigenvalues[1]:  # one such vector: numpy's, up to its sign
         assert np.allclose(np.abs(np.einsum('nd,nd->n', vector, np.linalg.eigh(A)[1][:, :, 0])),
                            1.0)
+
+
+def test_thinning_keeps_one_input_point_of_every_occupied_voxel() -> None:
+    rng = np.random.default_rng(7)
+    # On both sides of the origin, as a vehicle frame's points are, with duplicate rows.
+    xyz = rng.uniform((-9.0, -1.3, 0.0), (9.0, 1.3, 4.0), (20000, 3))
+    xyz = np.vstack([xyz, xyz[:50]])
+    thin = voxel_thin(xyz, 0.03)
+    low = xyz.min(axis=0)
+    voxels = np.unique(np.floor((xyz - low) / 0.03).astype(np.int64), axis=0)
+    kept = np.floor((thin - low) / 0.03).astype(np.int64)
+    assert len(np.unique(kept, axis=0)) == len(kept) == len(voxels)
+    assert (np.unique(kept, axis=0) == voxels).all()
+    assert len(np.unique(np.vstack([xyz, thin]), axis=0)) == len(np.unique(xyz, axis=0))
 
 
 def test_dust_is_the_points_with_few_neighbours_and_no_surface_point_is() -> None:
