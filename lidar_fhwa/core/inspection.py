@@ -345,7 +345,7 @@ def voxel_thin(xyz: FloatArray, voxel_m: float) -> FloatArray:
 
     By numpy's default sort of the voxel keys, where ``np.unique(return_index=True)`` takes
     a stable one, and by column: numpy reduces an (N, 3) array along its rows ten times
-    slower than each column. On 1.27 M raw points 0.05 s against 0.13 s here. The voxels.
+    slower than each column. On 1.27 M raw points 0.05 s against 0.13 s here. The voxels'
     order keeps neighbours near in memory for the gathers over neighbour pairs.
     """
     low = np.array([xyz[:, k].min() for k in range(3)])
