@@ -23,6 +23,13 @@
       contact_band_m: 0.12         # a wheel touches the road within this of its lowest [m]
       contact_half_m: 0.45         # ... up to this far each way from its valley [m]
       dual_width_m: 0.3            # near-side contact wider across than this: dual tyres [m]
+      max_face_floor_m: 0.45       # a valley higher still, up to this, is a wheel where the
+                                   # near side above it is a tyre's face [m]:
+      tyre_radius_m: 0.53          # a disc this big standing on the road [m] ...
+      tyre_margin_m: 0.05          # ... its points within the radius plus this [m] ...
+      side_band_m: 0.1             # ... of the near side, within this of its outermost [m]
+      max_outside_share: 0.05      # ... at most this share around it outside the disc
+      min_face_fill: 0.55          # ... and at least this share of its 0.1 m cells filled
     frame_id: road                 # frame of the class labels on /lidar_fhwa/markers
     status_period_s: 1.0
     drain_s: 1.0                   # on stop: classify what arrives until none has for this long

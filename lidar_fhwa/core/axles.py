@@ -8,7 +8,10 @@ lies at the middle of the points where it touches the road, which a wheel's roun
 spreads evenly fore and aft. Where no scan line reached a wheel's bottom (a truck's wheels,
 seen from a roadside sensor, often), the lowest line across its face leaves a floor a little
 above the road instead: a wheel when it is as long as a tyre's chord, which a mud flap,
-landing gear or a low skirt is not.
+landing gear or a low skirt is not. Higher still (a far-lane truck's lowest scan line may
+cross its tyres 0.3-0.45 m up), fuel tanks, steps, skirts and a bus's flank leave floors as
+long; there a wheel is told by its shape: the vehicle's near side above the floor is a
+tyre's face, a disc standing on the road.
 """
 
 from __future__ import annotations
@@ -74,6 +77,29 @@ class AxleConfig:
         dual_width_m: A wheel whose near-side contact points spread wider than this across
             the vehicle has dual tyres [m]. Weak evidence from the side: 2 in 3 dual axles
             look single in simulated passes, but a single one never looked dual.
+        max_face_floor_m: A valley higher than ``max_floor_m``, up to this, is a wheel where
+            the vehicle's near side above its floor is a tyre's face [m] (``tyre_*``, below);
+            its floor may run on past a chord (a concrete mixer's low rear overhang). On
+            simulated passes of seeds 11-14 (980) it gave 4 more trucks their axle count
+            and none fewer; 0.55 m gave the same.
+        tyre_radius_m: A truck tyre's radius at the large end (22.5-inch wheels: 0.5-0.53 m)
+            [m]; a smaller tyre's face lies within its circle as well. At 0.5 m the
+            simulated tyres (0.5-0.525 m) overran the circle and the mixer was lost.
+        tyre_margin_m: The face's points lie within the radius plus this of its centre,
+            at the radius above the road [m] (range noise, blur); a square twice this wider
+            on each side and higher than the tyre is searched for points outside. A body
+            flush with the side within that square (under 1.16 m) hides a tyre from the
+            test; the simulated trailers' floors stand higher. Up to the tyre's top only:
+            on seeds 11-14, 22 more vehicles with their axle count wrong.
+        side_band_m: The near side is the points within this of its outermost at wheel
+            height [m]: tyre faces, skirts, steps; round tanks and landing gear set in.
+        max_outside_share: At most this share of the near side's points in that square lie
+            outside the circle ...
+        min_face_fill: ... and at least this share of the 0.1 m cells within the circle,
+            above the floor, hold a point. On the chord-long floors 0.3-0.45 m up of seeds
+            11-14, away from the axles read (6 tyres, 254 other parts): tyres 0.0 outside,
+            0.70-0.93 filled; other parts filled over 0.55 at least 0.21 outside, and those
+            under 0.09 outside filled at most 0.35.
 
     """
 
@@ -89,6 +115,12 @@ class AxleConfig:
     contact_band_m: float = 0.12
     contact_half_m: float = 0.45
     dual_width_m: float = 0.3
+    max_face_floor_m: float = 0.45
+    tyre_radius_m: float = 0.53
+    tyre_margin_m: float = 0.05
+    side_band_m: float = 0.1
+    max_outside_share: float = 0.05
+    min_face_fill: float = 0.55
 
     def __post_init__(self) -> None:
         """Check the values once."""
@@ -105,6 +137,12 @@ class AxleConfig:
             'contact_band_m': self.contact_band_m > 0,
             'contact_half_m': self.contact_half_m > 0,
             'dual_width_m': self.dual_width_m > 0,
+            'max_face_floor_m': self.max_floor_m <= self.max_face_floor_m <= 1,
+            'tyre_radius_m': 0 < self.tyre_radius_m <= 1,
+            'tyre_margin_m': 0 <= self.tyre_margin_m < self.tyre_radius_m,
+            'side_band_m': self.side_band_m > 0,
+            'max_outside_share': 0 <= self.max_outside_share <= 1,
+            'min_face_fill': 0 <= self.min_face_fill <= 1,
         })
 
 
@@ -188,6 +226,7 @@ def detect_axles(points: npt.ArrayLike, *, near: int,
     contact_reach = int(config.contact_half_m / config.bin_m)
     floor_reach = int(config.floor_width_m[1] / config.bin_m) + 1
     wheels: list[tuple[float, float, bool]] = []  # bottom, axle, dual
+    side = None  # the near side's points at wheel height, once a face is to be judged
     for k in valleys:
         bottom = float(envelope[k])
         if bottom <= config.contact_m:
@@ -197,6 +236,15 @@ def detect_axles(points: npt.ArrayLike, *, near: int,
             if found is None:
                 continue
             run = found
+        elif bottom <= config.max_face_floor_m:
+            if side is None:
+                side = _near_side_points(xyz, near, config)
+            low, high = _run(filled, k, bottom + config.floor_band_m, floor_reach)
+            axle = _tyre_face(side, x0 + low * config.bin_m, x0 + (high + 1) * config.bin_m,
+                              bottom, config)
+            if axle is not None:
+                wheels.append((bottom, axle, False))  # no contact to judge dual tyres by
+            continue
         else:
             continue
         wheels.append((bottom, *_contact(xyz, x0 + (run[0] + run[1] + 1) / 2 * config.bin_m,
@@ -245,6 +293,77 @@ def _floor(filled: FloatArray, k: int, bottom: float, reach: int, config: AxleCo
     edges = (filled[max(run[0] - beside, 0):run[0]], filled[run[1] + 1:run[1] + 1 + beside])
     rises = any(len(e) and e.max() > bottom + config.floor_band_m for e in edges)
     return run if rises else None
+
+
+def _near_side_points(xyz: FloatArray, near: int, config: AxleConfig) -> FloatArray:
+    """The points on the vehicle's near side at wheel height (up to a tyre's top and
+    margin), within ``side_band_m`` of its outermost: the 99th percentile of |y| below
+    ``SIDE_TOP_M``."""
+    near_points = xyz[xyz[:, 1] * near > 0]
+    below = near_points[near_points[:, 2] < SIDE_TOP_M]
+    if len(below) == 0:
+        return below
+    outermost = float(np.percentile(np.abs(below[:, 1]), 99))
+    wheel_height = near_points[near_points[:, 2] < 2 * (config.tyre_radius_m
+                                                        + config.tyre_margin_m)]
+    return wheel_height[np.abs(wheel_height[:, 1]) >= outermost - config.side_band_m]
+
+
+SIDE_TOP_M = 1.5
+"""The vehicle's side is measured below this [m]: its body, tyres and steps, not its
+mirrors. Tried on seeds 11-14's passes: at 1.3 m (and at a tyre's top) a concrete mixer's
+front overhang read as a tyre, at 2 m a truck's; either way one more truck of 980 wrong."""
+
+
+FACE_CELL_M = 0.1
+"""Cells of a tyre's face that must hold points: a few scan lines' spacing on a near-lane
+truck's side."""
+
+
+def _tyre_face(side: FloatArray, start: float, end: float, bottom: float,
+               config: AxleConfig) -> float | None:
+    """The axle of a tyre whose face stands above the floor from ``start`` to ``end``
+    (vehicle-frame x [m], its bottom ``bottom`` up), or None.
+
+    Our own test: the near side's points around a tyre fill a disc of ``tyre_radius_m`` on
+    the road and stay within it; a panel (a cab step, a skirt, a bus's flank) fills the
+    square around the disc as well, a sparse part leaves the disc empty. The centre is
+    searched in ``bin_m`` steps at least half a floor's least length in from its ends (a
+    floor may overrun the tyre's chord); the fullest disc's points give the axle, at
+    their median x.
+    """
+    if end - start < config.floor_width_m[0]:
+        return None
+    r, margin = config.tyre_radius_m, config.tyre_margin_m
+    x_edges = np.arange(-r, r + FACE_CELL_M / 2, FACE_CELL_M)
+    z_edges = np.arange(bottom, 2 * r, FACE_CELL_M)
+    cell_x, cell_z = np.meshgrid((x_edges[:-1] + x_edges[1:]) / 2,
+                                 (z_edges[:-1] + z_edges[1:]) / 2, indexing='ij')
+    in_disc = np.hypot(cell_x, cell_z - r) < r - margin
+    if not in_disc.any():
+        return None
+    square = r + 2 * margin
+    around = side[(side[:, 0] > start - square) & (side[:, 0] < end + square)
+                  & (side[:, 2] > bottom)]
+    inset = config.floor_width_m[0] / 2
+    first, last = start + inset, end - inset
+    centres = (np.arange(first, last + 1e-9, config.bin_m) if last >= first
+               else np.array([(start + end) / 2]))
+    best: tuple[float, float] | None = None  # fill, axle
+    for centre in centres:
+        dx = around[:, 0] - centre
+        near_tyre = np.abs(dx) < square
+        if not near_tyre.any():
+            continue
+        dx, z = dx[near_tyre], around[near_tyre, 2]
+        inside = np.hypot(dx, z - r) <= r + margin
+        if 1 - inside.mean() > config.max_outside_share:
+            continue
+        counts, _, _ = np.histogram2d(dx[inside], z[inside], bins=(x_edges, z_edges))
+        fill = float((counts[in_disc] > 0).mean())
+        if fill >= config.min_face_fill and (best is None or fill > best[0]):
+            best = (fill, float(centre + np.median(dx[inside])))
+    return None if best is None else best[1]
 
 
 def _run(envelope: FloatArray, k: int, limit: float, reach: int) -> tuple[int, int]:

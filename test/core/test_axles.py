@@ -123,6 +123,42 @@ def test_a_floor_as_long_as_a_tyre_is_a_wheel_but_landing_gear_and_a_skirt_are_n
                                atol=0.05)
 
 
+def tank(x: tuple[float, float], y: float, z: float, radius: float) -> np.ndarray:
+    """A round tank along the vehicle: points on its surface."""
+    along, around = np.meshgrid(np.arange(x[0], x[1], 0.05), np.linspace(0, 2 * np.pi, 60))
+    return np.stack([along.ravel(), y + radius * np.cos(around).ravel(),
+                     z + radius * np.sin(around).ravel()], axis=1)
+
+
+def test_a_tyre_no_scan_line_crossed_below_0_38_m_is_told_by_its_round_face() -> None:
+    # A far-lane truck's lowest scan line may cross its tyres this high. A flush cab step
+    # and a round fuel tank leave floors as long and as high, but the step's face and the
+    # tank's flank fill the square around a tyre's disc too. The body stands clear of that
+    # square, as a trailer's floor does (1.2-1.3 m up).
+    body = box((-6.0, 6.0), (-1.25, 1.25), (1.2, 3.5))
+    high = wheel(-3.0, 0.5)
+    high = high[high[:, 2] > 0.38]
+    step = box((1.0, 2.0), (-1.25, 1.25), (0.38, 1.2))
+    fuel_tank = tank((-1.5, -0.3), -0.9, 0.7, 0.3)
+    points = np.concatenate([body, wheel(4.5, 0.5), high, step, fuel_tank])
+    axles = detect_axles(points, near=-1)
+    np.testing.assert_allclose(axles.positions_m, [4.5, -3.0], atol=0.05)
+    # Without the face test (max_face_floor_m at max_floor_m) the high floor is no wheel.
+    assert detect_axles(points, near=-1, config=AxleConfig(max_face_floor_m=0.3)).count == 1
+
+
+def test_a_high_tyre_whose_floor_a_low_rear_overhang_lengthens_is_found() -> None:
+    # As under a concrete mixer's rear axle: the overhang behind the tyre, set in from the
+    # side, as low as the tyre's lowest scan line, runs the floor to 1.7 m.
+    body = box((-4.2, 6.0), (-1.25, 1.25), (1.2, 3.5))
+    high = wheel(-3.0, 0.5)
+    high = high[high[:, 2] > 0.38]
+    overhang = box((-4.2, -3.6), (-0.9, 0.9), (0.42, 1.2))
+    points = np.concatenate([body, wheel(4.5, 0.5), high, overhang])
+    np.testing.assert_allclose(detect_axles(points, near=-1).positions_m, [4.5, -3.0],
+                               atol=0.05)
+
+
 def test_a_tandem_whose_floors_a_low_chassis_part_joins_is_two_wheels() -> None:
     # As under a concrete mixer: neither wheel's bottom seen, and between them a part low
     # enough that the loose floor band runs over both (2.1 m, no tyre's chord).
@@ -182,7 +218,9 @@ def test_malformed_points_are_a_clear_error(points: np.ndarray) -> None:
 
 @pytest.mark.parametrize('change', [{'bin_m': 0.0}, {'contact_m': -0.1},
                                     {'max_floor_m': 0.1}, {'floor_width_m': (1.2, 0.5)},
-                                    {'min_spacing_m': 0.0}, {'dual_width_m': float('nan')}])
+                                    {'min_spacing_m': 0.0}, {'dual_width_m': float('nan')},
+                                    {'max_face_floor_m': 0.2}, {'tyre_margin_m': 0.6},
+                                    {'min_face_fill': 1.5}])
 def test_settings_out_of_range_are_refused(change: dict) -> None:
     with pytest.raises(ConfigError, match='AxleConfig'):
         AxleConfig(**change)
