@@ -84,7 +84,8 @@ class AxleConfig:
             and none fewer; 0.55 m gave the same.
         tyre_radius_m: A truck tyre's radius at the large end (22.5-inch wheels: 0.5-0.53 m)
             [m]; a smaller tyre's face lies within its circle as well. At 0.5 m the
-            simulated tyres (0.5-0.525 m) overran the circle and the mixer was lost.
+            simulated tyres (0.5-0.525 m) overran the circle and the mixer was lost; at
+            0.47 m 14 more of seeds 11-14's passes were wrong, at 0.56 m one.
         tyre_margin_m: The face's points lie within the radius plus this of its centre,
             at the radius above the road [m] (range noise, blur); a square twice this wider
             on each side and higher than the tyre is searched for points outside. A body
@@ -92,14 +93,14 @@ class AxleConfig:
             test; the simulated trailers' floors stand higher. Up to the tyre's top only:
             on seeds 11-14, 22 more vehicles with their axle count wrong.
         side_band_m: The near side is the points within this of its outermost at wheel
-            height [m]: tyre faces, skirts, steps; round tanks and landing gear set in.
+            height [m]: tyre faces, skirts, steps; landing gear stands further in.
         max_outside_share: At most this share of the near side's points in that square lie
             outside the circle ...
         min_face_fill: ... and at least this share of the 0.1 m cells within the circle,
             above the floor, hold a point. On the chord-long floors 0.3-0.45 m up of seeds
-            11-14, away from the axles read (6 tyres, 254 other parts): tyres 0.0 outside,
-            0.70-0.93 filled; other parts filled over 0.55 at least 0.21 outside, and those
-            under 0.09 outside filled at most 0.35.
+            11-14, away from the axles read (5 tyres with a face seen, 254 other parts):
+            tyres 0.0 outside, 0.70-0.93 filled; other parts filled over 0.55 at least 0.21
+            outside, and those under 0.09 outside filled at most 0.35.
 
     """
 
