@@ -147,6 +147,27 @@ def test_a_tyre_no_scan_line_crossed_below_0_38_m_is_told_by_its_round_face() ->
     assert detect_axles(points, near=-1, config=AxleConfig(max_face_floor_m=0.3)).count == 1
 
 
+@pytest.mark.parametrize(('seed', 'index', 'fhwa_class'), [
+    (14, 470, 9),  # tractor and tanker: the first drive axle's lowest line 0.31 m up
+    (11, 75, 6),   # concrete mixer: the rear axle's 0.33 m up, its floor 1.4 m long
+])
+def test_simulated_trucks_whose_tyres_show_no_point_below_0_3_m_keep_their_axles(
+        seed: int, index: int, fhwa_class: int) -> None:
+    # Passes of the balanced test sets (simulate-dataset --seed 14 and 11) that the floor
+    # test alone read an axle short: Class 8 and Class 5.
+    sim = simulate_pass(DatasetConfig(), seed, index, fhwa_class)
+    truth = sim.truth
+    m = reconstruct(VehiclePass(index, tuple(sim.frames), (truth.direction * truth.speed_mps
+                                                           * 1.01, 0.0), 0, truth.direction,
+                                truth.lateral_m))
+    near = near_side(m.lateral_offset_m, m.direction)
+    axles = detect_axles(m.points, near=near)
+    assert axles.count == len(truth.axle_positions_m)
+    np.testing.assert_allclose(axles.spacings_m, truth.axle_spacings_m, atol=0.25)
+    floors_alone = AxleConfig(max_face_floor_m=AxleConfig().max_floor_m)
+    assert detect_axles(m.points, near=near, config=floors_alone).count == axles.count - 1
+
+
 def test_a_high_tyre_whose_floor_a_low_rear_overhang_lengthens_is_found() -> None:
     # As under a concrete mixer's rear axle: the overhang behind the tyre, set in from the
     # side, as low as the tyre's lowest scan line, runs the floor to 1.7 m.
