@@ -20,14 +20,17 @@ def simulated(fhwa_class: int, index: int) -> SimulatedPass:
     return simulate_pass(DatasetConfig(), SEED, 1000 * fhwa_class + index, fhwa_class)
 
 
-@cache
-def model(fhwa_class: int, index: int) -> VehicleModel:
-    sim = simulated(fhwa_class, index)
+def reconstructed(sim: SimulatedPass, index: int) -> VehicleModel:
     truth = sim.truth
     # The tracker's speed is about 1 % off.
     velocity = (truth.direction * truth.speed_mps * 1.01, 0.0)
     return reconstruct(VehiclePass(index, tuple(sim.frames), velocity, 0, truth.direction,
                                    truth.lateral_m))
+
+
+@cache
+def model(fhwa_class: int, index: int) -> VehicleModel:
+    return reconstructed(simulated(fhwa_class, index), index)
 
 
 def axles_of(m: VehicleModel, points: np.ndarray | None = None) -> Axles:
@@ -157,9 +160,7 @@ def test_simulated_trucks_whose_tyres_show_no_point_below_0_3_m_keep_their_axles
     # test alone read an axle short: Class 8 and Class 5.
     sim = simulate_pass(DatasetConfig(), seed, index, fhwa_class)
     truth = sim.truth
-    m = reconstruct(VehiclePass(index, tuple(sim.frames), (truth.direction * truth.speed_mps
-                                                           * 1.01, 0.0), 0, truth.direction,
-                                truth.lateral_m))
+    m = reconstructed(sim, index)
     near = near_side(m.lateral_offset_m, m.direction)
     axles = detect_axles(m.points, near=near)
     assert axles.count == len(truth.axle_positions_m)
