@@ -35,6 +35,7 @@
     tie_bar_min_span: 0.6            # ... spanning this share of the inner width
     tie_bar_max_components: 12       # most x components of the second mixture (by BIC)
     tie_bar_merge_m: 0.2             # components closer than this: one cluster (a bar's faces)
+    tie_bar_max_alignment: 0.81      # a component whose normals align this well is cargo
     review_hausdorff_m: 0.5          # review when the Hausdorff distance exceeds this (paper)
     review_mae_m: 0.1                # ... or the mean absolute error this [m]
     review_disagreement_m: 0.05      # ... or two estimates of the rear edge differ more [m]

@@ -81,6 +81,8 @@ class InspectionConfig:
         tie_bar_min_span: ... and its points span at least this share of the inner width.
         tie_bar_max_components: Most x components the second stage tries (chosen by BIC).
         tie_bar_merge_m: Components closer than this are one cluster [m] (a bar's two faces).
+        tie_bar_max_alignment: A component whose normals' alignment (:func:`normal_alignment`)
+            reaches this is a face of the cargo, not a bar.
         review_hausdorff_m: Review when the Hausdorff distance to the model exceeds this (0.5).
         review_mae_m: ... or the mean absolute error exceeds this [m] ...
         review_disagreement_m: ... or two independent estimates of one edge differ by more [m]
@@ -127,6 +129,7 @@ class InspectionConfig:
     tie_bar_min_span: float = 0.6
     tie_bar_max_components: int = 12
     tie_bar_merge_m: float = 0.2
+    tie_bar_max_alignment: float = 0.81
     review_hausdorff_m: float = 0.5
     review_mae_m: float = 0.1
     review_disagreement_m: float = 0.05
@@ -170,6 +173,7 @@ class InspectionConfig:
             'tie_bar_max_components': is_whole(self.tie_bar_max_components)
             and self.tie_bar_max_components >= 1,
             'tie_bar_merge_m': self.tie_bar_merge_m >= 0,
+            'tie_bar_max_alignment': 1 / 3 < self.tie_bar_max_alignment < 1,
             'review_hausdorff_m': self.review_hausdorff_m > 0,
             'review_mae_m': self.review_mae_m > 0,
             'review_disagreement_m': self.review_disagreement_m > 0,
@@ -312,7 +316,7 @@ def inspect_carriage(points: npt.ArrayLike,
     local = _apply(np.linalg.inv(T), body)
     box, open_top = fit.box, fit.open_top
     # 7. Tie bars.
-    bars = find_tie_bars(local, box, config) if open_top else ()
+    bars = find_tie_bars(local, normals, box, config) if open_top else ()
     # 8. Quality against the fitted model.
     hausdorff, mae = model_distances(local, box, open_top)
     if hausdorff > config.review_hausdorff_m:
@@ -878,7 +882,7 @@ def _mixture(components: int, seed: int) -> GaussianMixture:
                            random_state=seed)
 
 
-def find_tie_bars(local: FloatArray, box: _Box, config: InspectionConfig,
+def find_tie_bars(local: FloatArray, normals: FloatArray, box: _Box, config: InspectionConfig,
                   ) -> tuple[float, ...]:
     """Tie bars across the top of an open carriage: x from the rear edge, sorted [m].
 
@@ -886,13 +890,20 @@ def find_tie_bars(local: FloatArray, box: _Box, config: InspectionConfig,
     the walls, separates the thin layer the bars make from cargo and floor below. Stage two:
     a mixture over x of that layer (components chosen by BIC) splits it into clusters; the
     slender ones (narrow along x, spanning the width) are bars, a heap of cargo is not.
+    ``normals`` are the points' surface normals (:func:`mls_smooth`'s).
+
+    A component whose normals point one way is a face of the cargo, judged with no other:
+    a bar's faces turn round it. On the benchmark's 14 carriages with bars, the bars'
+    components had alignments up to 0.77 and the cargo's from 0.85. Where a heap's slope
+    rose beside a bar, the two were judged together, and too wide for a bar, or the bar was
+    refused for the slope's points level with it.
     """
     half = box.width / 2
     inside = ((local[:, 0] > 0.15) & (local[:, 0] < box.length - 0.15)
               & (np.abs(local[:, 1]) < half - 0.12)
               & (local[:, 2] > box.top - 3 * config.tie_bar_depth_m)
               & (local[:, 2] < box.top + 0.05))
-    candidates = local[inside]
+    candidates, candidate_normals = local[inside], normals[inside]
     if len(candidates) < 30:
         return ()
     rng = np.random.RandomState(config.seed)  # scikit-learn's random_state
@@ -901,8 +912,8 @@ def find_tie_bars(local: FloatArray, box: _Box, config: InspectionConfig,
     means = stage1.means_[:, 0]
     layer = int(np.argmin(np.abs(means - (box.top - config.tie_bar_depth_m / 4))))
     labels = stage1.predict(candidates[:, 2:3])
-    bar_layer = candidates[(labels == layer)
-                           & (candidates[:, 2] > box.top - config.tie_bar_depth_m)]
+    in_layer = (labels == layer) & (candidates[:, 2] > box.top - config.tie_bar_depth_m)
+    bar_layer, layer_normals = candidates[in_layer], candidate_normals[in_layer]
     if len(bar_layer) < 20:
         return ()
     sample = bar_layer[rng.choice(len(bar_layer), min(len(bar_layer), 3000), replace=False)]
@@ -915,9 +926,11 @@ def find_tie_bars(local: FloatArray, box: _Box, config: InspectionConfig,
     if best is None:
         return ()
     labels = best.predict(bar_layer[:, :1])
+    faces = {c for c in range(best.n_components) if np.count_nonzero(labels == c) >= 10
+             and normal_alignment(layer_normals[labels == c]) >= config.tie_bar_max_alignment}
     # A bar's front and back faces may come out as two components: components closer than
     # tie_bar_merge_m are judged together.
-    order = np.argsort(best.means_[:, 0])
+    order = [c for c in np.argsort(best.means_[:, 0]) if c not in faces]
     groups: list[list[int]] = []
     for c in order:
         if groups and best.means_[c, 0] - best.means_[groups[-1][-1], 0] < config.tie_bar_merge_m:
@@ -932,27 +945,16 @@ def find_tie_bars(local: FloatArray, box: _Box, config: InspectionConfig,
         x5, x95 = np.percentile(members[:, 0], [5, 95])
         z5, z95 = np.percentile(members[:, 2], [5, 95])
         span = float(np.ptp(members[:, 1])) / (2 * (half - 0.12))
-        x = float(np.median(members[:, 0]))
         if (x95 - x5 <= config.tie_bar_max_width_m and z95 - z5 <= config.tie_bar_max_width_m
-                and span >= config.tie_bar_min_span and _stands_alone(bar_layer, x5, x95, z5)):
-            bars.append(x)
+                and span >= config.tie_bar_min_span):
+            bars.append(float(np.median(members[:, 0])))
     return tuple(sorted(bars))
 
 
-def _stands_alone(layer: FloatArray, x5: float, x95: float, z5: float,
-                  side_m: float = 0.15) -> bool:
-    """Whether the layer holds few points level with a slender cluster for ``side_m`` on
-    both sides of it: a bar stands above what lies beside it.
-
-    Where a load heaped level with the walls begins, its first slice looks slender too (a
-    bar 10 cm from one buried there was reported): beside it lay 0.97 times its own points
-    a metre. A heap's slope rising next to a bar reaches its height only in part (0.27).
-    """
-    x, level = layer[:, 0], layer[:, 2] >= z5 - 0.02
-    own = np.count_nonzero((x >= x5) & (x <= x95)) / max(x95 - x5, 0.02)
-    before = np.count_nonzero(level & (x >= x5 - 0.05 - side_m) & (x < x5 - 0.05)) / side_m
-    after = np.count_nonzero(level & (x > x95 + 0.05) & (x <= x95 + 0.05 + side_m)) / side_m
-    return max(before, after) < 0.5 * own
+def normal_alignment(normals: FloatArray) -> float:
+    """How nearly unsigned unit normals point one way: the largest eigenvalue of their mean
+    outer product, 1 for one plane, 1/2 for normals turning evenly round an axis."""
+    return float(np.linalg.eigvalsh(normals.T @ normals / len(normals))[-1])
 
 
 # --- 8. Quality ---------------------------------------------------------------------------

@@ -18,6 +18,7 @@ from lidar_fhwa.core.inspection import (
     dust_echoes,
     inspect_carriage,
     mls_smooth,
+    normal_alignment,
     pair_distances,
     point_at_pass_time,
     smallest_eigenvector,
@@ -66,6 +67,11 @@ CASES = {
     'heaped_level': (CarriageSpec(5.0, wall_height_m=0.95, cargo_fill=0.97,
                                   tie_bars_x_m=(0.64, 1.3, 2.11, 2.77, 3.45, 4.31)),
                      PassOptions(speed_mps=5.0)),
+    # A heap whose rear slope rises past the first bar's height a few centimetres behind it.
+    'bar_beside_slope': (CarriageSpec(6.76, width_m=2.5, wall_height_m=1.24,
+                                      floor_height_m=1.18, tie_bars_x_m=(1.48, 2.77, 3.8, 5.53),
+                                      cargo_fill=1.06, cab_height_m=3.36, cab_gap_m=0.17),
+                         PassOptions(speed_mps=5.0)),
     # The cab 5 cm ahead of the carriage: no gap to find between them.
     'cab_flush': (CarriageSpec(6.0, tie_bars_x_m=(3.0,), cab_gap_m=0.05),
                   PassOptions(speed_mps=5.0)),
@@ -166,6 +172,25 @@ def test_a_load_level_with_the_walls_leaves_the_carriage_open_and_its_clear_bars
     assert len(spec.visible_tie_bars_x_m) == 2
     assert len(m.tie_bars_x_m) == 2, m.tie_bars_x_m
     assert np.allclose(m.tie_bars_x_m, spec.visible_tie_bars_x_m, atol=TOLERANCE_M)
+
+
+def test_a_bar_over_a_heaps_slope_is_told_from_the_slope_by_its_turning_faces() -> None:
+    spec = CASES['bar_beside_slope'][0]
+    m = measured('bar_beside_slope')
+    # The heap buries the two middle bars; the slope rising beside the first reaches its
+    # height, and a mixture's component there held both.
+    assert spec.visible_tie_bars_x_m == (1.48, 5.53)
+    assert len(m.tie_bars_x_m) == 2, m.tie_bars_x_m
+    assert np.allclose(m.tie_bars_x_m, spec.visible_tie_bars_x_m, atol=TOLERANCE_M)
+
+
+def test_normals_of_one_plane_align_and_a_bars_round_faces_do_not() -> None:
+    rng = np.random.default_rng(3)
+    plane = np.tile([0.6, 0.0, 0.8], (200, 1)) * rng.choice([-1, 1], (200, 1))  # unsigned
+    assert normal_alignment(plane) == pytest.approx(1.0)
+    angle = rng.uniform(0, np.pi, 2000)  # round a bar along y
+    round_bar = np.stack([np.sin(angle), np.zeros_like(angle), np.cos(angle)], axis=1)
+    assert normal_alignment(round_bar) == pytest.approx(0.5, abs=0.03)
 
 
 def test_heavy_dust_is_removed_and_does_not_call_for_review() -> None:
@@ -356,6 +381,8 @@ def test_config_values_out_of_range_name_the_field() -> None:
         InspectionConfig(open_inside_m2=0.0)
     with pytest.raises(ConfigError, match=r'InspectionConfig\.review_motion_m'):
         InspectionConfig(review_motion_m=-1.0)
+    with pytest.raises(ConfigError, match=r'InspectionConfig\.tie_bar_max_alignment'):
+        InspectionConfig(tie_bar_max_alignment=1.0)
 
 
 def test_a_point_at_the_pass_time_is_interpolated_between_frame_poses() -> None:
