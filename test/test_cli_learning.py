@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from lidar_fhwa.core.bagging import BaggingClassifier
-from lidar_fhwa.eval.learning import build_model_table
+from lidar_fhwa.eval.learning import build_model_table, row_code_digest, table_code
 from lidar_fhwa.sim.dataset import DatasetConfig, make_dataset
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
@@ -33,6 +33,23 @@ def test_the_model_table_holds_every_pass_and_is_built_once(dataset: Path) -> No
     again = build_model_table(dataset)
     assert (dataset / 'models.npz').stat().st_mtime_ns == stamp
     np.testing.assert_array_equal(again.profile, table.profile)
+
+
+def test_a_table_built_by_other_axle_code_is_built_again(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = tmp_path / 'dataset'
+    make_dataset(folder, DatasetConfig(passes=1, classes=(2,)), seed=4)
+    table = build_model_table(folder)
+    assert table_code(folder / 'models.npz') == row_code_digest()
+    # The table as another axle reader left it: its digest, and an axle count of its own.
+    with np.load(folder / 'models.npz') as data:
+        fields = dict(data)
+    fields.update(code='another reader', axle_count=table.axle_count + 2)
+    np.savez_compressed(folder / 'models.npz', **fields)
+    again = build_model_table(folder, progress=True)
+    assert again.axle_count.tolist() == table.axle_count.tolist()
+    assert 'built by other reconstruction, profile or axle code' in capsys.readouterr().err
+    assert table_code(folder / 'models.npz') == row_code_digest()
 
 
 def test_train_writes_a_small_classifier_that_evaluate_scores_beside_the_rules(

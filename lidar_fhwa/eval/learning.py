@@ -5,12 +5,16 @@ taken and its axles read; the rows are kept in ``DIR/models.npz`` beside the pas
 training both feature sets, or training again, does not rebuild a model, and passes added
 later are built alone. A pass whose model
 could not be built stays in the table, marked failed, so that evaluation counts it as a
-vehicle without a class rather than dropping it.
+vehicle without a class rather than dropping it. A table built by other reconstruction,
+profile or axle code (`ROW_CODE`) is built again: its axles, read by another reader, would
+be scored as this one's.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import sys
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -37,6 +41,9 @@ from lidar_fhwa.sim.dataset import DATASET_FILE
 
 TABLE_FILE = 'models.npz'
 TABLE_VERSION = 'lidar_fhwa.model_table/1'
+ROW_CODE = ('reconstruction', 'registration', 'profile', 'axles')
+"""The core modules whose code a row comes from; a digest of their source is kept in the
+table."""
 SPEED_ERROR = 0.01
 """The tracker's speed error the passes are reconstructed with (issue 4's measured 1 %)."""
 PROFILE_SAMPLES = 200
@@ -151,8 +158,13 @@ def build_model_table(dataset: str | Path, *, workers: int = 1,
         msg = f'{folder} holds no passes (make them with ./lidar-fhwa simulate-dataset)'
         raise EvalError(msg)
     cached = folder / TABLE_FILE
+    code = row_code_digest()
     rows: list[dict] = []
-    if cached.exists():
+    if cached.exists() and table_code(cached) != code:
+        if progress:
+            print(f'{cached} was built by other reconstruction, profile or axle code: '
+                  f'its models are built again', file=sys.stderr)
+    elif cached.exists():
         table = read_model_table(cached)
         rows = [{key: getattr(table, key)[k] for key in ModelTable.__dataclass_fields__}
                 for k in range(len(table.index)) if int(table.index[k]) in paths]
@@ -167,8 +179,17 @@ def build_model_table(dataset: str | Path, *, workers: int = 1,
                 bar.update()
     table = table_of_rows(rows)
     if todo:
-        _write(table, cached)
+        _write(table, cached, code)
     return table
+
+
+def row_code_digest() -> str:
+    """A digest of the source of the core modules a row comes from (`ROW_CODE`)."""
+    core = Path(__file__).resolve().parents[1] / 'core'
+    digest = hashlib.sha256()
+    for name in ROW_CODE:
+        digest.update((core / f'{name}.py').read_bytes())
+    return digest.hexdigest()
 
 
 def _rows(paths: list[str], workers: int) -> Iterator[dict]:
@@ -179,10 +200,26 @@ def _rows(paths: list[str], workers: int) -> Iterator[dict]:
         yield from pool.map(_row, paths, chunksize=2)
 
 
-def _write(table: ModelTable, path: Path) -> None:
+def _write(table: ModelTable, path: Path, code: str) -> None:
     partial = path.with_name(path.name + '.partial.npz')
-    np.savez_compressed(partial, version=TABLE_VERSION, **table.__dict__)
+    np.savez_compressed(partial, version=TABLE_VERSION, code=code, **table.__dict__)
     partial.replace(path)
+
+
+def table_code(path: str | Path) -> str:
+    """The `row_code_digest` of the code that built a table; "" for a table from before
+    digests were kept.
+
+    Raises:
+        EvalError: If the file cannot be read.
+
+    """
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return str(data['code']) if 'code' in data.files else ''
+    except (OSError, ValueError) as error:
+        msg = f'cannot read the model table {path}: {error}'
+        raise EvalError(msg) from error
 
 
 def read_model_table(path: str | Path) -> ModelTable:
