@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 from lidar_fhwa.core.bagging import BaggingClassifier
-from lidar_fhwa.eval.learning import build_model_table, row_code_digest, table_code
+from lidar_fhwa.eval.errors import EvalError
+from lidar_fhwa.eval.learning import (
+    build_model_table,
+    read_model_table,
+    row_code_digest,
+    table_code,
+)
 from lidar_fhwa.sim.dataset import DatasetConfig, make_dataset
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
@@ -50,6 +56,15 @@ def test_a_table_built_by_other_axle_code_is_built_again(
     assert again.axle_count.tolist() == table.axle_count.tolist()
     assert 'built by other reconstruction, profile or axle code' in capsys.readouterr().err
     assert table_code(folder / 'models.npz') == row_code_digest()
+
+
+@pytest.mark.parametrize('content', [b'PK\x03\x04' + b'cut short' * 10, b'not a table'])
+def test_a_damaged_table_is_one_clear_error_naming_it(tmp_path: Path, content: bytes) -> None:
+    path = tmp_path / 'models.npz'
+    path.write_bytes(content)
+    for read in (table_code, read_model_table):
+        with pytest.raises(EvalError, match=r'models\.npz \(remove it to build it again\)'):
+            read(path)
 
 
 def test_train_writes_a_small_classifier_that_evaluate_scores_beside_the_rules(

@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
+import zipfile
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -217,8 +218,8 @@ def table_code(path: str | Path) -> str:
     try:
         with np.load(path, allow_pickle=False) as data:
             return str(data['code']) if 'code' in data.files else ''
-    except (OSError, ValueError) as error:
-        msg = f'cannot read the model table {path}: {error}'
+    except (OSError, ValueError, zipfile.BadZipFile) as error:
+        msg = f'cannot read the model table {path} (remove it to build it again): {error}'
         raise EvalError(msg) from error
 
 
@@ -235,8 +236,8 @@ def read_model_table(path: str | Path) -> ModelTable:
                 msg = f'{path}: table version {str(data["version"])!r}, not {TABLE_VERSION}'
                 raise EvalError(msg)
             return ModelTable(**{key: data[key] for key in ModelTable.__dataclass_fields__})
-    except (OSError, KeyError, ValueError) as error:
-        msg = f'cannot read the model table {path}: {error}'
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as error:
+        msg = f'cannot read the model table {path} (remove it to build it again): {error}'
         raise EvalError(msg) from error
 
 
