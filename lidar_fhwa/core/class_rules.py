@@ -24,7 +24,7 @@ TANDEM_MAX_M = 2.44
 
 Range = tuple[float, float]
 
-SHORTFALL = {'length_m': 0.1, 'width_m': 1.0, 'height_m': 1.0}
+SHORTFALL = {'length_m': 0.1, 'width_m': 1.0, 'height_m': 1.0, 'lead_height_m': 1.0}
 """How far below a rule's lower end, as a share of it, :meth:`ClassRule.allows` still allows a
 size; above the upper end, not at all. A model is seldom larger than its vehicle, often
 smaller: a roof a low sensor does not see, a far side (any height or width short), an end
@@ -34,7 +34,9 @@ SUVs taller than any car rule allows, and sure and right of buses for six school
 (9.8-10.4 m) shorter than the 2-axle bus rule's 10.5 m, which made them 6-tyre trucks; a
 coach whose roof went unseen measured 3.03 m tall, under the coach rule's 3.2 m (seed 11).
 Lengths keep their lower ends, 10 % short: with none, a 10.6 m car and trailer, seven axles
-misread, went out as a 7-axle multi-trailer (Class 13, from 20 m; heavy occlusion, seed 1)."""
+misread, went out as a 7-axle multi-trailer (Class 13, from 20 m; heavy occlusion, seed 1).
+The lead vehicle's height is tested where two axles or more were read: the DNN was sure of
+cars for pickups towing (seeds 11 and 14)."""
 
 
 @dataclass(frozen=True)
@@ -96,10 +98,13 @@ class ClassRule:
         or more were read, and its size within the rule's, or short of it by no more than
         :data:`SHORTFALL`. Spacings are left to whoever judges the class."""
         count = measures.axles.count
+        # The lead height is measured ahead of the second axle; with fewer read, it is the
+        # whole model's height.
         return ((count < 2 or self.allows_axle_count(count))
                 and all((bounds := getattr(self, k)) is None
                         or (1 - short) * bounds[0] <= getattr(measures, k) <= bounds[1]
-                        for k, short in SHORTFALL.items()))
+                        for k, short in SHORTFALL.items()
+                        if count >= 2 or k != 'lead_height_m'))
 
     def matches(self, measures: VehicleMeasures, tandem_max_m: float) -> bool:
         axles = measures.axles

@@ -86,6 +86,21 @@ def test_a_light_car_towing_is_class_2_even_behind_a_tall_trailer() -> None:
     assert TABLE.classify(towing).fhwa_class == 2
 
 
+def test_a_car_towing_with_an_axle_misread_is_no_truck() -> None:
+    # A car and tandem trailer, five axles read (one 0.9 m behind the car's rear axle): the
+    # groups of a tractor and tandem semitrailer, but a car's height ahead of the second
+    # axle, where a tractor's cab stands 2.9-4.1 m tall (seeds 11-16); seed 15 read one as
+    # Class 9. Nor is a 1.5 m tall car, its trailer's axle unread, a 6-tyre truck (seed 16).
+    towing = measures([2.86, 0.92, 3.36, 0.81], 10.3, 1.86, width=1.85, lead_height=1.49)
+    assert TABLE.classify(towing) is None
+    assert TABLE.classify(measures([3.9], 9.3, 1.5, width=1.9)) is None
+    assert TABLE.classify(measures([4.7, 1.3, 9.4, 1.35], 21.4, 3.8, lead_height=3.5)
+                          ).fhwa_class == 9
+    # A pickup and a trailer 3.2 m tall (seed 15): no tractor and semitrailer.
+    camper = measures([3.15, 7.08, 1.08], 14.6, 3.18, width=2.5, lead_height=2.43)
+    assert TABLE.classify(camper).fhwa_class == 3
+
+
 def test_a_vehicle_no_rule_fits_has_no_class() -> None:
     assert TABLE.classify(measures([], 4.5, 1.5)) is None  # no axles seen
     assert TABLE.classify(measures([1.2, 1.2, 1.2, 1.2], 6.0, 3.0)) is None
@@ -233,6 +248,20 @@ def test_the_dnn_is_overruled_where_its_class_cannot_have_the_height_measured() 
     assert not TABLE.allows(2, suv) and TABLE.allows(3, suv)
     fused = fuse(by_rules, suv, [0.96, 0.04], (2, 3), False, TABLE, ClassificationConfig())
     assert (fused.fhwa_class, fused.method) == (3, 'rules')
+
+
+def test_the_dnn_is_overruled_where_its_class_cannot_have_the_lead_vehicles_height() -> None:
+    # A pickup and trailer, three axles read: the DNN was sure of a car (seeds 11 and 14);
+    # no car rule allows a vehicle 2.1 m tall ahead of its second axle. With under two axles
+    # read, that height is the whole model's (a car's trailer, heavy occlusion seed 0), and
+    # is not tested.
+    towing = measures([3.6, 4.4], 10.6, 2.2, width=2.1, lead_height=2.1)
+    by_rules = VehicleClass(3, (0.0,) * 14, 'rules', 'light truck with 1-axle trailer',
+                            towing.axles)
+    assert TABLE.classify(towing).fhwa_class == 3 and not TABLE.allows(2, towing)
+    fused = fuse(by_rules, towing, [0.95, 0.05], (2, 3), False, TABLE, ClassificationConfig())
+    assert (fused.fhwa_class, fused.method) == (3, 'rules')
+    assert TABLE.allows(2, measures([], 8.7, 2.6, width=1.8))
 
 
 def test_a_school_bus_shorter_than_the_bus_rule_is_the_dnns_bus() -> None:
