@@ -74,6 +74,10 @@ rules:
      lead_height_m: [2.6, 4.6]}
   - {class: 11, name: "tractor, semitrailer, dolly and pup", groups: [1, 1, 1, 1, 1],
      lead_height_m: [2.6, 4.6]}
+  # Its steer axle unread: the drive axle, the semitrailer's, the dolly's and the pup's.
+  - {class: 11, name: "tractor, semitrailer, dolly and pup (steer axle unread)",
+     groups: [1, 1, 1, 1], gaps_m: [[5.0, 7.0], [2.5, 4.5], [5.0, 7.0]], length_m: [20.0, 25.0],
+     lead_height_m: [2.6, 4.6]}
   - {class: 9, name: other 5-axle single trailer, axles: 5, length_m: [12.0, 25.0],
      lead_height_m: [2.6, 4.6]}
 

@@ -81,6 +81,14 @@ def test_a_tractor_trailer_whose_steer_axle_showed_no_wheel_is_still_class_9() -
     assert TABLE.classify(measures([1.8, 3.45, 1.45], 8.8, 3.5)).fhwa_class == 7
 
 
+def test_doubles_whose_steer_axle_showed_no_wheel_are_still_class_11() -> None:
+    # Two 28 ft doubles of seed 17, their steer axles unread: the drive, semitrailer, dolly
+    # and pup axles 5.9, 3.6 and 6.0 m apart on 22 m. The DNN, sure of Class 11 (1.00), was
+    # overruled for the four axles read (Class 11 has five), and the node said Class 8.
+    rule = TABLE.classify(measures([5.86, 3.64, 6.03], 22.0, 4.0))
+    assert rule is not None and rule.fhwa_class == 11 and 'steer axle unread' in rule.name
+
+
 def test_a_light_car_towing_is_class_2_even_behind_a_tall_trailer() -> None:
     towing = measures([2.7, 3.9], 9.5, 2.6, width=2.0, lead_height=1.5)
     assert TABLE.classify(towing).fhwa_class == 2
