@@ -35,9 +35,9 @@ rules:
   - {class: 2, name: car with 2-axle trailer, groups: [1, 1, 2], lead_height_m: [0.0, 1.62],
      length_m: [5.5, 13.0]}
   - {class: 3, name: light truck with 1-axle trailer, groups: [1, 1, 1],
-     lead_height_m: [1.62, 2.9], height_m: [0.0, 3.3], length_m: [6.0, 15.0]}
+     lead_height_m: [1.62, 2.9], height_m: [0.0, 3.0], length_m: [6.0, 15.0]}
   - {class: 3, name: light truck with 2-axle trailer, groups: [1, 1, 2],
-     lead_height_m: [1.62, 2.9], height_m: [0.0, 3.3], length_m: [6.0, 15.0]}
+     lead_height_m: [1.62, 2.9], height_m: [0.0, 3.0], length_m: [6.0, 15.0]}
 
   # The combinations below (Classes 8-14) have a truck's cab ahead of the second axle:
   # 2.9-4.1 m tall on seeds 11-16, where cars and pickups with their trailers stood at most

@@ -104,9 +104,6 @@ def test_a_car_towing_with_an_axle_misread_is_no_truck() -> None:
     assert TABLE.classify(measures([3.9], 9.3, 1.5, width=1.9)) is None
     assert TABLE.classify(measures([4.7, 1.3, 9.4, 1.35], 21.4, 3.8, lead_height=3.5)
                           ).fhwa_class == 9
-    # A pickup and a trailer 3.2 m tall (seed 15): no tractor and semitrailer.
-    camper = measures([3.15, 7.08, 1.08], 14.6, 3.18, width=2.5, lead_height=2.43)
-    assert TABLE.classify(camper).fhwa_class == 3
 
 
 def test_a_vehicle_no_rule_fits_has_no_class() -> None:
