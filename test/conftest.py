@@ -9,6 +9,7 @@ import random
 import subprocess
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -57,12 +58,25 @@ def make_ground_bag() -> Callable[..., Path]:
     return write_ground_bag
 
 
-@pytest.fixture
-def graph_env() -> dict[str, str]:
-    """The environment of `./lidar-fhwa`, plus the test fixture nodes on PYTHONPATH."""
+def _graph_env() -> dict[str, str]:
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join([str(ROOT), str(FIXTURES), env.get('PYTHONPATH', '')])
     return env
+
+
+def _run_cli(args: tuple[str, ...], graph_env: dict[str, str],
+             timeout: float) -> subprocess.CompletedProcess[str]:
+    # A DDS domain of its own per run: a graph still shutting down from the test before (its
+    # transient-local status, its last frames) must not reach this one.
+    env = dict(graph_env, ROS_DOMAIN_ID=str(1 + next(_RUNS) % 100))
+    return subprocess.run([sys.executable, '-m', 'lidar_fhwa.cli', *args], cwd=ROOT,
+                          env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture
+def graph_env() -> dict[str, str]:
+    """The environment of `./lidar-fhwa`, plus the test fixture nodes on PYTHONPATH."""
+    return _graph_env()
 
 
 @pytest.fixture
@@ -70,10 +84,23 @@ def run_cli(graph_env: dict[str, str]) -> Callable[..., subprocess.CompletedProc
     """Run `lidar-fhwa ARGS...` in the prepared environment and capture its output."""
 
     def run(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
-        # A DDS domain of its own per run: a graph still shutting down from the test before
-        # (its transient-local status, its last frames) must not reach this one.
-        env = dict(graph_env, ROS_DOMAIN_ID=str(1 + next(_RUNS) % 100))
-        return subprocess.run([sys.executable, '-m', 'lidar_fhwa.cli', *args], cwd=ROOT,
-                              env=env, capture_output=True, text=True, timeout=timeout)
+        return _run_cli(args, graph_env, timeout)
 
     return run
+
+
+@dataclass(frozen=True)
+class DemoRun:
+    """One `./lidar-fhwa demo --report REPORT`: its output and its report's path (the models
+    beside it, in ``REPORT.models``)."""
+
+    done: subprocess.CompletedProcess[str]
+    report: Path
+
+
+@pytest.fixture(scope='session')
+def demo_run(tmp_path_factory: pytest.TempPathFactory) -> DemoRun:
+    """The demo, run once for the tests that read what it printed and wrote: each run of its
+    graph takes half a minute. The tests leave its files as they are."""
+    report = tmp_path_factory.mktemp('demo') / 'demo.json'
+    return DemoRun(_run_cli(('demo', '--report', str(report)), _graph_env(), 120.0), report)

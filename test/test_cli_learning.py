@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
@@ -18,6 +19,9 @@ from lidar_fhwa.eval.learning import (
     table_code,
 )
 from lidar_fhwa.sim.dataset import DatasetConfig, make_dataset
+
+if TYPE_CHECKING:
+    from conftest import DemoRun  # test/conftest.py
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
@@ -108,9 +112,9 @@ def test_train_and_evaluate_on_a_folder_without_passes_say_so(run_cli, tmp_path:
 
 
 def test_a_site_trains_and_evaluates_on_its_own_replayed_and_labelled_vehicles(
-        run_cli, tmp_path: Path) -> None:
-    report = tmp_path / 'demo.json'
-    assert run_cli('demo', '--report', str(report)).returncode == 0
+        run_cli, demo_run: DemoRun, tmp_path: Path) -> None:
+    report = demo_run.report
+    assert demo_run.done.returncode == 0
     vehicles = {v['direction']: v for v in json.loads(report.read_text())['vehicles']}
     car, truck = vehicles[1], vehicles[-1]
     labels = tmp_path / 'labels.csv'

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
 
 from lidar_fhwa.io.model_points import read_model_pcd
+
+if TYPE_CHECKING:
+    from conftest import DemoRun  # test/conftest.py
 
 REAL = Path(__file__).resolve().parents[3] / 'shared' / 'data' / 'real'
 SAMPLE = Path(__file__).resolve().parents[2] / 'bags' / 'sample_roadside'
@@ -90,9 +94,8 @@ def test_replay_of_a_truncated_bag_reports_the_error_without_a_crash(
     assert done.returncode == 1
 
 
-def test_demo_prints_its_table_and_writes_a_report_of_the_schema(run_cli, tmp_path: Path) -> None:
-    report_path = tmp_path / 'demo.json'
-    done = run_cli('demo', '--report', str(report_path))
+def test_demo_prints_its_table_and_writes_a_report_of_the_schema(demo_run: DemoRun) -> None:
+    report_path, done = demo_run.report, demo_run.done
     assert done.returncode == 0, done.stdout + done.stderr
     report = json.loads(report_path.read_text())
     check_schema(report)
@@ -103,7 +106,8 @@ def test_demo_prints_its_table_and_writes_a_report_of_the_schema(run_cli, tmp_pa
     assert len(report['vehicles']) == 2
     for vehicle in report['vehicles']:
         assert vehicle['frames_used'] >= 5 and vehicle['reconstruction_rmse_m'] < 0.2, vehicle
-        xyz, frames = read_model_pcd(tmp_path / 'demo.models' / f'track_{vehicle["id"]}.pcd')
+        xyz, frames = read_model_pcd(report_path.parent / 'demo.models'
+                                     / f'track_{vehicle["id"]}.pcd')
         assert len(xyz) > 1000 and frames.max() == vehicle['frames_used'] - 1
         # The length is measured on the strictly cleaned points, a subset of the model's.
         assert vehicle['length_m'] - 0.01 <= np.ptp(xyz[:, 0]) <= vehicle['length_m'] + 0.5

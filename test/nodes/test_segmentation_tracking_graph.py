@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
@@ -11,6 +12,9 @@ from lidar_fhwa.eval.score import load_report, score_report
 from lidar_fhwa.eval.truth import read_ground_truth
 from lidar_fhwa.sim.scenario import scenario_from_dict
 from lidar_fhwa.sim.simulate import write_simulation_bag
+
+if TYPE_CHECKING:
+    from conftest import DemoRun  # test/conftest.py
 
 SAMPLE = Path(__file__).resolve().parents[2] / 'bags' / 'sample_roadside'
 TWO_LANES = {
@@ -33,9 +37,8 @@ def _score(report: Path, truth_bag: Path) -> dict:
 
 
 def test_the_demo_reports_the_car_and_the_truck_once_each_at_their_speeds(
-        run_cli, tmp_path: Path) -> None:
-    report = tmp_path / 'demo.json'
-    done = run_cli('demo', '--report', str(report))
+        demo_run: DemoRun) -> None:
+    report, done = demo_run.report, demo_run.done
     assert done.returncode == 0, done.stdout + done.stderr
     score = _score(report, SAMPLE)
     assert (score['detection']['hits'], score['detection']['false_positives']) == (2, 0), (
