@@ -218,9 +218,8 @@ def table_code(path: str | Path) -> str:
     try:
         with np.load(path, allow_pickle=False) as data:
             return str(data['code']) if 'code' in data.files else ''
-    except (OSError, ValueError, zipfile.BadZipFile) as error:
-        msg = f'cannot read the model table {path} (remove it to build it again): {error}'
-        raise EvalError(msg) from error
+    except _UNREADABLE as error:
+        raise _unreadable(path, error) from error
 
 
 def read_model_table(path: str | Path) -> ModelTable:
@@ -236,9 +235,17 @@ def read_model_table(path: str | Path) -> ModelTable:
                 msg = f'{path}: table version {str(data["version"])!r}, not {TABLE_VERSION}'
                 raise EvalError(msg)
             return ModelTable(**{key: data[key] for key in ModelTable.__dataclass_fields__})
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as error:
-        msg = f'cannot read the model table {path} (remove it to build it again): {error}'
-        raise EvalError(msg) from error
+    except _UNREADABLE as error:
+        raise _unreadable(path, error) from error
+
+
+_UNREADABLE = (OSError, KeyError, ValueError, zipfile.BadZipFile)
+"""What numpy raises on a damaged or foreign table (a cut zip: BadZipFile)."""
+
+
+def _unreadable(path: str | Path, error: Exception) -> EvalError:
+    return EvalError(f'cannot read the model table {path} (remove it to build it again): '
+                     f'{error}')
 
 
 def dataset_recipe(dataset: str | Path) -> dict:
