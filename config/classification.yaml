@@ -25,6 +25,7 @@
       dual_width_m: 0.3            # near-side contact wider across than this: dual tyres [m]
       max_face_floor_m: 0.45       # a valley higher still, up to this, is a wheel where the
                                    # near side above it is a tyre's face [m]:
+      max_face_run_m: 1.5          # ... as is a lower floor, no chord, up to this long [m]:
       tyre_radius_m: 0.53          # a disc this big standing on the road [m] ...
       tyre_margin_m: 0.05          # ... its points within the radius plus this [m] ...
       side_band_m: 0.1             # ... of the near side, within this of its outermost [m]

@@ -82,6 +82,14 @@ class AxleConfig:
             its floor may run on past a chord (a concrete mixer's low rear overhang). On
             simulated passes of seeds 11-14 (980) it gave 4 more trucks their axle count
             and none fewer; 0.55 m gave the same.
+        max_face_run_m: A floor up to ``max_floor_m`` high that is no tyre's chord is
+            judged by its face as well, as a higher one is, where it is at most this long
+            [m]; a shorter one over a chord's least length around it. Under a tractor's
+            drive tandem and a triaxle's first axle a chassis part as low ran such floors
+            to 1.25-1.35 m (simulated seeds 13 and 17); behind a van's last axle bins no
+            low line crossed broke one to 0.05-0.1 m (seed 13). A motorcycle's underside
+            runs 2.25 m. On seeds 11-16 (1260 passes) it gave two more trucks their axle
+            count and five their spacings closer to the truth, and none fewer or further.
         tyre_radius_m: A truck tyre's radius at the large end (22.5-inch wheels: 0.5-0.53 m)
             [m]; a smaller tyre's face lies within its circle as well. At 0.5 m the
             simulated tyres (0.5-0.525 m) overran the circle and the mixer was lost; at
@@ -117,6 +125,7 @@ class AxleConfig:
     contact_half_m: float = 0.45
     dual_width_m: float = 0.3
     max_face_floor_m: float = 0.45
+    max_face_run_m: float = 1.5
     tyre_radius_m: float = 0.53
     tyre_margin_m: float = 0.05
     side_band_m: float = 0.1
@@ -139,6 +148,7 @@ class AxleConfig:
             'contact_half_m': self.contact_half_m > 0,
             'dual_width_m': self.dual_width_m > 0,
             'max_face_floor_m': self.max_floor_m <= self.max_face_floor_m <= 1,
+            'max_face_run_m': self.max_face_run_m >= self.floor_width_m[1],
             'tyre_radius_m': 0 < self.tyre_radius_m <= 1,
             'tyre_margin_m': 0 <= self.tyre_margin_m < self.tyre_radius_m,
             'side_band_m': self.side_band_m > 0,
@@ -232,17 +242,23 @@ def detect_axles(points: npt.ArrayLike, *, near: int,
         bottom = float(envelope[k])
         if bottom <= config.contact_m:
             run = _run(envelope, k, bottom + config.contact_band_m, contact_reach)
-        elif bottom <= config.max_floor_m:
-            found = _floor(filled, k, bottom, floor_reach, config)
-            if found is None:
-                continue
+        elif bottom <= config.max_floor_m and (found := _floor(filled, k, bottom, floor_reach,
+                                                                config)) is not None:
             run = found
         elif bottom <= config.max_face_floor_m:
+            low, high = _run(filled, k, bottom + config.floor_band_m, floor_reach)
+            start, end = x0 + low * config.bin_m, x0 + (high + 1) * config.bin_m
+            if bottom <= config.max_floor_m:
+                # A low floor that is no chord: judged by its face if not much longer than
+                # one, and at least over a chord's least length if shorter (broken up by
+                # bins no low scan line crossed).
+                if end - start > config.max_face_run_m:
+                    continue
+                middle, least = (start + end) / 2, config.floor_width_m[0] / 2
+                start, end = min(start, middle - least), max(end, middle + least)
             if side is None:
                 side = _near_side_points(xyz, near, config)
-            low, high = _run(filled, k, bottom + config.floor_band_m, floor_reach)
-            axle = _tyre_face(side, x0 + low * config.bin_m, x0 + (high + 1) * config.bin_m,
-                              bottom, config)
+            axle = _tyre_face(side, start, end, bottom, config)
             if axle is not None:
                 wheels.append((bottom, axle, False))  # no contact to judge dual tyres by
             continue

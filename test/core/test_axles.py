@@ -169,6 +169,25 @@ def test_simulated_trucks_whose_tyres_show_no_point_below_0_3_m_keep_their_axles
     assert detect_axles(m.points, near=near, config=floors_alone).count == axles.count - 1
 
 
+@pytest.mark.parametrize(('seed', 'index', 'fhwa_class', 'wrong_with'), [
+    # Tractor and 53 ft van: its second drive axle's floor 1.25 m long, lost without.
+    (17, 24, 9, {'max_face_run_m': AxleConfig().floor_width_m[1]}),
+    # Motorcycle: its underside a floor 2.25 m long 0.18 m up, a third axle with no limit.
+    (14, 350, 1, {'max_face_run_m': 10.0}),
+])
+def test_simulated_floors_longer_than_a_chord_are_judged_by_their_faces_if_not_too_long(
+        seed: int, index: int, fhwa_class: int, wrong_with: dict) -> None:
+    # Passes of the held-out sets (simulate-dataset --seed 17 and 14).
+    sim = simulate_pass(DatasetConfig(), seed, index, fhwa_class)
+    m = reconstructed(sim, index)
+    near = near_side(m.lateral_offset_m, m.direction)
+    axles = detect_axles(m.points, near=near)
+    assert axles.count == len(sim.truth.axle_positions_m)
+    np.testing.assert_allclose(axles.spacings_m, sim.truth.axle_spacings_m, atol=0.25)
+    wrong = detect_axles(m.points, near=near, config=AxleConfig(**wrong_with))
+    assert wrong.count != axles.count
+
+
 def test_a_high_tyre_whose_floor_a_low_rear_overhang_lengthens_is_found() -> None:
     # As under a concrete mixer's rear axle: the overhang behind the tyre, set in from the
     # side, as low as the tyre's lowest scan line, runs the floor to 1.7 m.
@@ -196,6 +215,31 @@ def test_a_tandem_whose_floors_a_low_chassis_part_joins_is_two_wheels() -> None:
     ridges = [box(x, (-1.25, 1.25), (0.45, 1.1)) for x in ((0.0, 0.6), (1.4, 1.6), (2.4, 3.0))]
     points = np.concatenate([body, wheel(4.5, 0.5), *floors, chassis, *belly, *ridges])
     np.testing.assert_allclose(detect_axles(points, near=-1).positions_m, [4.5, -2.5, -3.8],
+                               atol=0.05)
+
+
+def test_a_tandem_wheel_whose_floor_a_chassis_part_beside_it_lengthens_is_found() -> None:
+    # As under a tractor's drive tandem: neither wheel's bottom seen, and ahead of the
+    # first a part set in from the side as low as its lowest scan line, which runs that
+    # wheel's floor to 1.35 m, in either band no tyre's chord. The wheel's face tells it.
+    body = box((-6.0, 6.0), (-1.25, 1.25), (1.2, 3.5))
+    floors = [w[w[:, 2] > 0.2] for w in (wheel(-3.0, 0.5), wheel(-4.3, 0.5))]
+    chassis = box((-2.5, -2.15), (-0.9, 0.9), (0.3, 1.2))
+    points = np.concatenate([body, wheel(4.5, 0.5), *floors, chassis])
+    np.testing.assert_allclose(detect_axles(points, near=-1).positions_m, [4.5, -3.0, -4.3],
+                               atol=0.05)
+    no_face_run = AxleConfig(max_face_run_m=AxleConfig().floor_width_m[1])
+    assert detect_axles(points, near=-1, config=no_face_run).count == 2
+
+
+def test_a_tyre_whose_low_floor_is_broken_up_is_told_by_its_face() -> None:
+    # Below 0.5 m only a strip 0.1 m long of its face was crossed by a scan line: a floor
+    # 0.2 m up, too short for a chord.
+    body = box((-6.0, 6.0), (-1.25, 1.25), (1.2, 3.5))
+    rear = wheel(-3.0, 0.5)
+    rear = rear[(rear[:, 2] > 0.2) & ((rear[:, 2] > 0.5) | (np.abs(rear[:, 0] + 3.0) < 0.05))]
+    points = np.concatenate([body, wheel(4.5, 0.5), rear])
+    np.testing.assert_allclose(detect_axles(points, near=-1).positions_m, [4.5, -3.0],
                                atol=0.05)
 
 
@@ -242,7 +286,7 @@ def test_malformed_points_are_a_clear_error(points: np.ndarray) -> None:
                                     {'max_floor_m': 0.1}, {'floor_width_m': (1.2, 0.5)},
                                     {'min_spacing_m': 0.0}, {'dual_width_m': float('nan')},
                                     {'max_face_floor_m': 0.2}, {'tyre_margin_m': 0.6},
-                                    {'min_face_fill': 1.5}])
+                                    {'min_face_fill': 1.5}, {'max_face_run_m': 1.0}])
 def test_settings_out_of_range_are_refused(change: dict) -> None:
     with pytest.raises(ConfigError, match='AxleConfig'):
         AxleConfig(**change)
