@@ -896,7 +896,9 @@ def find_tie_bars(local: FloatArray, normals: FloatArray, box: _Box, config: Ins
     a bar's faces turn round it. On the benchmark's 14 carriages with bars, the bars'
     components had alignments up to 0.77 and the cargo's from 0.85. Where a heap's slope
     rose beside a bar, the two were judged together, and too wide for a bar, or the bar was
-    refused for the slope's points level with it.
+    refused for the slope's points level with it. Where a slope passed a few cm under a bar,
+    one component held both, as narrow as a bar but deeper: the upper of two components
+    over its height is judged alone (the benchmark's one bar clear of the cargo missed).
     """
     half = box.width / 2
     inside = ((local[:, 0] > 0.15) & (local[:, 0] < box.length - 0.15)
@@ -939,16 +941,34 @@ def find_tie_bars(local: FloatArray, normals: FloatArray, box: _Box, config: Ins
             groups.append([int(c)])
     bars = []
     for group in groups:
-        members = bar_layer[np.isin(labels, group)]
+        chosen = np.isin(labels, group)
+        members = bar_layer[chosen]
         if len(members) < 10:
             continue
-        x5, x95 = np.percentile(members[:, 0], [5, 95])
-        z5, z95 = np.percentile(members[:, 2], [5, 95])
-        span = float(np.ptp(members[:, 1])) / (2 * (half - 0.12))
-        if (x95 - x5 <= config.tie_bar_max_width_m and z95 - z5 <= config.tie_bar_max_width_m
-                and span >= config.tie_bar_min_span):
+        narrow, shallow, spans = _bar_shape(members, half, config)
+        if narrow and shallow and spans:
             bars.append(float(np.median(members[:, 0])))
+        elif narrow and spans and len(members) >= 40:
+            # Too deep only: a bar may stand over a slope of the cargo a few cm below it.
+            # The upper of two height components is a bar if slender and its faces turn.
+            split = _mixture(2, config.seed).fit(members[:, 2:3])
+            upper = split.predict(members[:, 2:3]) == int(np.argmax(split.means_[:, 0]))
+            if (np.count_nonzero(upper) >= 10 and all(_bar_shape(members[upper], half, config))
+                    and normal_alignment(layer_normals[chosen][upper])
+                    < config.tie_bar_max_alignment):
+                bars.append(float(np.median(members[upper, 0])))
     return tuple(sorted(bars))
+
+
+def _bar_shape(members: FloatArray, half: float, config: InspectionConfig,
+               ) -> tuple[bool, bool, bool]:
+    """Whether points of the bar layer are as narrow along x as a bar, as shallow, and span
+    the carriage's inner width as one does."""
+    x5, x95 = np.percentile(members[:, 0], [5, 95])
+    z5, z95 = np.percentile(members[:, 2], [5, 95])
+    span = float(np.ptp(members[:, 1])) / (2 * (half - 0.12))
+    return (bool(x95 - x5 <= config.tie_bar_max_width_m),
+            bool(z95 - z5 <= config.tie_bar_max_width_m), span >= config.tie_bar_min_span)
 
 
 def normal_alignment(normals: FloatArray) -> float:

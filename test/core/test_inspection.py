@@ -72,6 +72,12 @@ CASES = {
                                       floor_height_m=1.18, tie_bars_x_m=(1.48, 2.77, 3.8, 5.53),
                                       cargo_fill=1.06, cab_height_m=3.36, cab_gap_m=0.17),
                          PassOptions(speed_mps=5.0)),
+    # A heap whose rear slope passes 7 cm under the first bar: the benchmark's one miss.
+    'bar_over_slope': (CarriageSpec(11.18, width_m=2.6, wall_height_m=1.53,
+                                    floor_height_m=1.26,
+                                    tie_bars_x_m=(2.19, 3.44, 5.76, 7.77, 9.66),
+                                    cargo_fill=1.16, cab_height_m=3.37, cab_gap_m=0.45),
+                       PassOptions(speed_mps=5.0)),
     # The cab 5 cm ahead of the carriage: no gap to find between them.
     'cab_flush': (CarriageSpec(6.0, tie_bars_x_m=(3.0,), cab_gap_m=0.05),
                   PassOptions(speed_mps=5.0)),
@@ -180,6 +186,15 @@ def test_a_bar_over_a_heaps_slope_is_told_from_the_slope_by_its_turning_faces() 
     # The heap buries the two middle bars; the slope rising beside the first reaches its
     # height, and a mixture's component there held both.
     assert spec.visible_tie_bars_x_m == (1.48, 5.53)
+    assert len(m.tie_bars_x_m) == 2, m.tie_bars_x_m
+    assert np.allclose(m.tie_bars_x_m, spec.visible_tie_bars_x_m, atol=TOLERANCE_M)
+
+
+def test_a_bar_standing_over_a_heaps_slope_is_told_from_the_slope_below_it() -> None:
+    spec = CASES['bar_over_slope'][0]
+    m = measured('bar_over_slope')
+    # One mixture component held the bar and the slope under it, too deep for a bar.
+    assert spec.visible_tie_bars_x_m == (2.19, 9.66)
     assert len(m.tie_bars_x_m) == 2, m.tie_bars_x_m
     assert np.allclose(m.tie_bars_x_m, spec.visible_tie_bars_x_m, atol=TOLERANCE_M)
 
