@@ -180,23 +180,20 @@ def test_a_load_level_with_the_walls_leaves_the_carriage_open_and_its_clear_bars
     assert np.allclose(m.tie_bars_x_m, spec.visible_tie_bars_x_m, atol=TOLERANCE_M)
 
 
-def test_a_bar_over_a_heaps_slope_is_told_from_the_slope_by_its_turning_faces() -> None:
-    spec = CASES['bar_beside_slope'][0]
-    m = measured('bar_beside_slope')
+@pytest.mark.parametrize(('case', 'visible'), [
     # The heap buries the two middle bars; the slope rising beside the first reaches its
-    # height, and a mixture's component there held both.
-    assert spec.visible_tie_bars_x_m == (1.48, 5.53)
-    assert len(m.tie_bars_x_m) == 2, m.tie_bars_x_m
-    assert np.allclose(m.tie_bars_x_m, spec.visible_tie_bars_x_m, atol=TOLERANCE_M)
-
-
-def test_a_bar_standing_over_a_heaps_slope_is_told_from_the_slope_below_it() -> None:
-    spec = CASES['bar_over_slope'][0]
-    m = measured('bar_over_slope')
-    # One mixture component held the bar and the slope under it, too deep for a bar.
-    assert spec.visible_tie_bars_x_m == (2.19, 9.66)
-    assert len(m.tie_bars_x_m) == 2, m.tie_bars_x_m
-    assert np.allclose(m.tie_bars_x_m, spec.visible_tie_bars_x_m, atol=TOLERANCE_M)
+    # height, and a mixture's component there held both (its faces turn, the slope's not).
+    ('bar_beside_slope', (1.48, 5.53)),
+    # One component held the first bar and the slope under it: too deep for a bar.
+    ('bar_over_slope', (2.19, 9.66)),
+])
+def test_a_bar_by_a_heaps_slope_is_told_from_the_slope(case: str,
+                                                       visible: tuple[float, ...]) -> None:
+    spec = CASES[case][0]
+    m = measured(case)
+    assert spec.visible_tie_bars_x_m == visible
+    assert len(m.tie_bars_x_m) == len(visible), m.tie_bars_x_m
+    assert np.allclose(m.tie_bars_x_m, visible, atol=TOLERANCE_M)
 
 
 def test_normals_of_one_plane_align_and_a_bars_round_faces_do_not() -> None:
