@@ -274,8 +274,20 @@ def inspect_carriage(points: npt.ArrayLike,
     if len(xyz) < config.min_points:
         msg = f'a carriage needs at least {config.min_points} points, got {len(xyz)}'
         raise InspectionError(msg)
-    # 1. Thinned to even density, then dust out.
+    # 1. The carriage apart from the cab; ``near`` is the sign of y of the side the sensors see.
+    # On the model's own points: thinned, the side band holds too few a bin to find a gap.
+    rear_x, front_x, near, gap = segment_carriage(xyz, config, near)
+    reasons = ['motion'] if motion_residual_m > config.review_motion_m else []
+    if not gap:
+        reasons.append('no_cab_gap')
+    # 2. Thinned to even density, the carriage kept, then dust out. The cab, the wheels and
+    #    what hangs below the floor are a quarter of a truck's points, left out of the
+    #    neighbour pairs; a margin of two smoothing radii keeps the carriage's neighbours.
     thin = voxel_thin(xyz, config.voxel_m)
+    margin = 2 * config.mls_radius_m
+    # np.compress: a boolean index of (N, 3) rows took four times as long here.
+    thin = np.compress((thin[:, 0] >= rear_x - 0.15 - margin) & (thin[:, 0] < front_x + margin)
+                       & (thin[:, 2] >= config.min_floor_height_m - margin), thin, axis=0)
     # Neither balanced nor compact: 0.018 s to build on 215 k points here, not 0.045 s, and
     # the queries no slower.
     tree = cKDTree(thin, balanced_tree=False, compact_nodes=False)
@@ -283,17 +295,11 @@ def inspect_carriage(points: npt.ArrayLike,
     distance = pair_distances(thin, pairs)  # the dust test's and the smoothing's
     dust = dust_echoes(thin, tree, pairs, distance, config.dust_neighbours,
                        config.dust_mad_ratio, config.seed)
-    reasons = ['motion'] if motion_residual_m > config.review_motion_m else []
-    # 2. The carriage apart from the cab; ``near`` is the sign of y of the side the sensors see.
-    # On the model's own points: thinned, the side band holds too few a bin to find a gap.
-    rear_x, front_x, near, gap = segment_carriage(xyz, config, near)
-    if not gap:
-        reasons.append('no_cab_gap')
     # The carriage's points; below the floor only wheel tops and chassis, which the fits
     # and the model's surfaces leave out.
     in_body = (~dust & (thin[:, 0] >= rear_x - 0.15) & (thin[:, 0] < front_x)
                & (thin[:, 2] >= config.min_floor_height_m))
-    body = thin[in_body]
+    body = np.compress(in_body, thin, axis=0)
     # 3. Main axis by PCA of the ground projection; nominal model from the extents.
     T = _pca_frame(body, rear_x)
     local = _apply(np.linalg.inv(T), body)
@@ -309,7 +315,7 @@ def inspect_carriage(points: npt.ArrayLike,
     # 6. Smoothed, then the planes and edges; the carriage frame's origin goes below the
     #    middle of the rear edge.
     body_pairs, kept = pairs_among(pairs, in_body)
-    smooth, normals = mls_smooth(local, body_pairs, distance[kept], config.mls_radius_m)
+    smooth, normals = mls_smooth(local, body_pairs, distance.take(kept), config.mls_radius_m)
     fit = _fit_box(smooth, normals, near, config)
     reasons += fit.reasons
     T = T @ _pose(0.0, fit.rear_x, fit.centre_y, 0.0)
@@ -344,30 +350,52 @@ def inspect_carriage(points: npt.ArrayLike,
 
 # --- 1. Dust ------------------------------------------------------------------------------
 
+DENSE_VOXELS = 50_000_000
+"""Most voxels :func:`voxel_thin` marks in a dense grid (200 MB of indices); a cloud spread
+wider (a stray echo far off) is thinned by sorting its voxel keys instead, to the same
+points."""
+
+
 def voxel_thin(xyz: FloatArray, voxel_m: float) -> FloatArray:
     """One point of each occupied voxel, in the voxels' order.
 
-    By numpy's default sort of the voxel keys, where ``np.unique(return_index=True)`` takes
-    a stable one, and by column: numpy reduces an (N, 3) array along its rows ten times
-    slower than each column. On 1.27 M raw points 0.05 s against 0.13 s here. The voxels'
-    order keeps neighbours near in memory for the gathers over neighbour pairs.
+    The voxels' order keeps neighbours near in memory for the gathers over neighbour pairs.
+    Each voxel of a dense grid keeps its first point's index, and the occupied ones are read
+    in order: on 1.27 M raw points 0.01 s here, where sorting the keys took 0.07 s.
     """
-    low = np.array([xyz[:, k].min() for k in range(3)])
-    keys = ((xyz - low) * (1 / voxel_m)).astype(np.int64)  # non-negative: truncation floors
-    span = [int(keys[:, k].max()) + 1 for k in range(3)]
-    key = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
-    order = np.argsort(key)
-    sorted_key = key[order]
-    return xyz[order[np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])]]
+    # By column, in place, and gathers by np.take: on an (N, 3) array numpy's reductions and
+    # fancy indexing ran three to ten times slower.
+    columns = [((xyz[:, k] - xyz[:, k].min()) * (1 / voxel_m)).astype(np.int64)
+               for k in range(3)]  # non-negative: truncation floors
+    span = [int(c.max()) + 1 for c in columns]
+    key = columns[0]
+    for column, size in zip(columns[1:], span[1:], strict=True):
+        key *= size
+        key += column
+    if span[0] * span[1] * span[2] > DENSE_VOXELS:
+        order = np.argsort(key, kind='stable')
+        sorted_key = key.take(order)
+        chosen = order[np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])]
+    else:
+        # Each voxel's least point index: ufunc.at, where an assignment to repeated indices
+        # leaves which one unspecified.
+        grid = np.full(span[0] * span[1] * span[2], len(xyz), np.int32)
+        np.minimum.at(grid, key, np.arange(len(xyz), dtype=np.int32))
+        chosen = grid[grid < len(xyz)]
+    return np.take(xyz, chosen, axis=0)
 
 
 def pairs_among(pairs: IndexArray, chosen: npt.NDArray[np.bool_],
-                ) -> tuple[IndexArray, npt.NDArray[np.bool_]]:
+                ) -> tuple[IndexArray, IndexArray]:
     """The pairs whose points are both ``chosen``, renumbered as ``xyz[chosen]`` is, and
-    which of ``pairs`` they are."""
+    which of ``pairs`` they are (indices)."""
+    # Renumbered first, the unchosen to -1, then kept by index: 16 ms on 2.2 M pairs here,
+    # where masks over both columns and a boolean index of the (P, 2) pairs took 62 ms.
     number = np.cumsum(chosen) - 1
-    both = np.take(chosen, pairs[:, 0]) & np.take(chosen, pairs[:, 1])
-    return np.take(number, pairs[both]), both
+    number[~chosen] = -1
+    renumbered = number.take(pairs)
+    kept = np.flatnonzero(np.minimum(renumbered[:, 0], renumbered[:, 1]) >= 0)
+    return renumbered.take(kept, axis=0), kept
 
 
 def pair_distances(xyz: FloatArray, pairs: IndexArray) -> FloatArray:
@@ -540,7 +568,7 @@ def _ransac_top_corners(top: FloatArray, box: _Box, place: FloatArray,
     candidates = [xy[np.argpartition(-(xy @ np.sign(c - middle)), count - 1)[:count]]
                   for c in corners]
     outline = _box_outline(box, 0.1) + place[:2, 3]
-    tree = cKDTree(xy)
+    tree = cKDTree(xy, balanced_tree=False, compact_nodes=False)  # as the model's tree
     rng = np.random.default_rng(config.seed)
     best, best_score = np.eye(4), -1
     for _ in range(config.ransac_iterations):
@@ -592,7 +620,7 @@ def _weighted_icp(local: FloatArray, box: _Box, T_init: FloatArray, near: int,
     """
     samples, weights = _model_samples(box, near, config)
     data = local[::max(1, len(local) // 30000)]
-    tree = cKDTree(data)
+    tree = cKDTree(data, balanced_tree=False, compact_nodes=False)  # as the model's tree
     T = T_init.copy()
     threshold = config.icp_threshold_share * box.length
     previous, iteration = math.inf, 0
@@ -905,7 +933,7 @@ def find_tie_bars(local: FloatArray, normals: FloatArray, box: _Box, config: Ins
               & (np.abs(local[:, 1]) < half - 0.12)
               & (local[:, 2] > box.top - 3 * config.tie_bar_depth_m)
               & (local[:, 2] < box.top + 0.05))
-    candidates, candidate_normals = local[inside], normals[inside]
+    candidates, candidate_normals = (np.compress(inside, a, axis=0) for a in (local, normals))
     if len(candidates) < 30:
         return ()
     rng = np.random.RandomState(config.seed)  # scikit-learn's random_state
@@ -918,7 +946,7 @@ def find_tie_bars(local: FloatArray, normals: FloatArray, box: _Box, config: Ins
     bar_layer, layer_normals = candidates[in_layer], candidate_normals[in_layer]
     if len(bar_layer) < 20:
         return ()
-    sample = bar_layer[rng.choice(len(bar_layer), min(len(bar_layer), 3000), replace=False)]
+    sample = bar_layer[rng.choice(len(bar_layer), min(len(bar_layer), 1000), replace=False)]
     best, best_bic = None, math.inf
     for k in range(1, min(config.tie_bar_max_components, len(sample) // 10) + 1):
         model = _mixture(k, config.seed).fit(sample[:, :1])
@@ -994,14 +1022,21 @@ def model_distances(local: FloatArray, box: _Box, open_top: bool) -> tuple[float
     within = (x > 0.02) & (x < box.length - 0.02) & (np.abs(y) < half - 0.02)
     above_open = within & (z > box.top + 0.02) if open_top else np.zeros(len(local), bool)
     inside = inner & (z > box.floor + 0.2) & (z < box.top - 0.15)
-    shell = local[(z >= box.floor - 0.05) & ~above_open & ~inside]
+    shell = np.flatnonzero((z >= box.floor - 0.05) & ~above_open & ~inside)
     if not len(shell):
         return math.inf, math.inf
-    # Distance to the box's surface: outside, to the box; inside, to the nearest face.
-    lo = np.array([0.0, -half, box.floor])
-    hi = np.array([box.length, half, box.top])
-    outside = np.linalg.norm(np.maximum(np.maximum(lo - shell, shell - hi), 0.0), axis=1)
-    inward = np.minimum(shell - lo, hi - shell).min(axis=1)
+    # Distance to the box's surface: outside, to the box; inside, to the nearest face. By
+    # column: numpy's reductions along the rows of an (N, 3) array are the slow ones.
+    outside = np.zeros(len(shell))
+    inward = np.full(len(shell), math.inf)
+    for column, low, high in ((x, 0.0, box.length), (y, -half, half),
+                              (z, box.floor, box.top)):
+        value = column.take(shell)
+        beyond = np.maximum(low - value, value - high)
+        np.minimum(inward, -beyond, out=inward)
+        np.maximum(beyond, 0.0, out=beyond)
+        outside += beyond * beyond
+    np.sqrt(outside, out=outside)
     distance = np.where(outside > 0, outside, np.maximum(inward, 0.0))
     return float(distance.max()), float(distance.mean())
 

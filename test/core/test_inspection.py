@@ -269,18 +269,18 @@ def test_the_smallest_eigenvector_is_numpys_for_planes_lines_and_balls(
                            1.0)
 
 
-def test_thinning_keeps_one_input_point_of_every_occupied_voxel() -> None:
+@pytest.mark.parametrize('stray', [False, True], ids=['dense_grid', 'stray_echo_sorted'])
+def test_thinning_keeps_the_first_point_of_every_occupied_voxel(stray: bool) -> None:
     rng = np.random.default_rng(7)
-    # On both sides of the origin, as a vehicle frame's points are, with duplicate rows.
-    xyz = rng.uniform((-9.0, -1.3, 0.0), (9.0, 1.3, 4.0), (20000, 3))
-    xyz = np.vstack([xyz, xyz[:50]])
+    # On both sides of the origin, as a vehicle frame's points are, five a voxel, with
+    # duplicate rows; an echo 2 km off spreads the voxels past a dense grid's.
+    xyz = rng.uniform((-0.6, -0.15, 0.0), (0.6, 0.15, 0.3), (20000, 3))
+    xyz = np.vstack([xyz, xyz[:50], [[2000.0, 0.0, 1.0]] if stray else np.empty((0, 3))])
     thin = voxel_thin(xyz, 0.03)
-    low = xyz.min(axis=0)
-    voxels = np.unique(np.floor((xyz - low) / 0.03).astype(np.int64), axis=0)
-    kept = np.floor((thin - low) / 0.03).astype(np.int64)
-    assert len(np.unique(kept, axis=0)) == len(kept) == len(voxels)
-    assert (np.unique(kept, axis=0) == voxels).all()
-    assert len(np.unique(np.vstack([xyz, thin]), axis=0)) == len(np.unique(xyz, axis=0))
+    keys = np.floor((xyz - xyz.min(axis=0)) / 0.03).astype(np.int64)
+    voxels, first = np.unique(keys, axis=0, return_index=True)
+    assert len(voxels) < len(xyz) / 4
+    assert np.array_equal(thin, xyz[first])  # in the voxels' order, each voxel's first
 
 
 def test_dust_is_the_points_with_few_neighbours_and_no_surface_point_is() -> None:
