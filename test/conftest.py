@@ -58,6 +58,23 @@ def make_ground_bag() -> Callable[..., Path]:
     return write_ground_bag
 
 
+GRAPH_FIXTURES = {'run_cli', 'graph_env', 'demo_run'}
+"""Fixtures of the tests that start processes of the graph (or the CLI, which may)."""
+GRAPH_FILES = ('test/nodes/', 'test/test_supervisor.py')
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Groups for pytest-xdist (`./lidar-fhwa test` runs a worker a core, ``--dist
+    loadgroup``): the tests that start processes of the graph run on one worker, one at a
+    time as they would alone, on one DDS domain; the others go to a worker a file at a
+    time, so that a file's cached simulations are built once."""
+    for item in items:
+        path = item.nodeid.split('::')[0]
+        graph = bool(GRAPH_FIXTURES & set(getattr(item, 'fixturenames', ()))) or path.startswith(
+            GRAPH_FILES)
+        item.add_marker(pytest.mark.xdist_group('graph' if graph else path))
+
+
 def _graph_env() -> dict[str, str]:
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join([str(ROOT), str(FIXTURES), env.get('PYTHONPATH', '')])
