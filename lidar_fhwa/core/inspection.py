@@ -4,8 +4,8 @@ Input is a merged model in the vehicle frame (x along the vehicle, front positiv
 up from the ground, origin on the ground below the model's centre), as reconstruction builds
 it from the station's two Livox HAPs. The steps follow the inspection paper:
 
-1. dust-adaptive outlier removal;
-2. carriage segmentation: the cab and the carriage apart, at the gap between them;
+1. carriage segmentation: the cab and the carriage apart, at the gap between them;
+2. dust-adaptive outlier removal on the carriage's points;
 3. PCA main-axis alignment of the carriage to a box-shaped carriage model;
 4. RANSAC on the top-corner key points for the model's initial pose;
 5. ICP with the paper's dynamic distance threshold and surface weights;
@@ -281,11 +281,11 @@ def inspect_carriage(points: npt.ArrayLike,
     if not gap:
         reasons.append('no_cab_gap')
     # 2. Thinned to even density, the carriage kept, then dust out. The cab, the wheels and
-    #    what hangs below the floor are a quarter of a truck's points, left out of the
-    #    neighbour pairs; a margin of two smoothing radii keeps the carriage's neighbours.
+    #    what hangs below the floor are a quarter of a truck's thinned points, left out of
+    #    the neighbour pairs; a margin of two smoothing radii keeps the carriage's neighbours.
     thin = voxel_thin(xyz, config.voxel_m)
     margin = 2 * config.mls_radius_m
-    # np.compress: a boolean index of (N, 3) rows took four times as long here.
+    # np.compress: a boolean index of (N, 3) rows took three times as long here.
     thin = np.compress((thin[:, 0] >= rear_x - 0.15 - margin) & (thin[:, 0] < front_x + margin)
                        & (thin[:, 2] >= config.min_floor_height_m - margin), thin, axis=0)
     # Neither balanced nor compact: 0.018 s to build on 215 k points here, not 0.045 s, and
@@ -348,7 +348,7 @@ def inspect_carriage(points: npt.ArrayLike,
         icp_iterations=iterations)
 
 
-# --- 1. Dust ------------------------------------------------------------------------------
+# --- 2. Dust ------------------------------------------------------------------------------
 
 DENSE_VOXELS = 50_000_000
 """Most voxels :func:`voxel_thin` marks in a dense grid (200 MB of indices); a cloud spread
@@ -361,7 +361,7 @@ def voxel_thin(xyz: FloatArray, voxel_m: float) -> FloatArray:
 
     The voxels' order keeps neighbours near in memory for the gathers over neighbour pairs.
     Each voxel of a dense grid keeps its first point's index, and the occupied ones are read
-    in order: on 1.27 M raw points 0.01 s here, where sorting the keys took 0.07 s.
+    in order: on 1.27 M raw points 0.02-0.04 s here, where sorting the keys took 0.06-0.11 s.
     """
     # By column, in place, and gathers by np.take: on an (N, 3) array numpy's reductions and
     # fancy indexing ran three to ten times slower.
@@ -389,8 +389,8 @@ def pairs_among(pairs: IndexArray, chosen: npt.NDArray[np.bool_],
                 ) -> tuple[IndexArray, IndexArray]:
     """The pairs whose points are both ``chosen``, renumbered as ``xyz[chosen]`` is, and
     which of ``pairs`` they are (indices)."""
-    # Renumbered first, the unchosen to -1, then kept by index: 16 ms on 2.2 M pairs here,
-    # where masks over both columns and a boolean index of the (P, 2) pairs took 62 ms.
+    # Renumbered first, the unchosen to -1, then kept by index: 12 ms on 2.2 M pairs here,
+    # where masks over both columns and a boolean index of the (P, 2) pairs took 37 ms.
     number = np.cumsum(chosen) - 1
     number[~chosen] = -1
     renumbered = number.take(pairs)
@@ -446,7 +446,7 @@ def dust_echoes(xyz: FloatArray, tree: cKDTree, pairs: IndexArray, distance_m: F
     return dust
 
 
-# --- 2. Segmentation ------------------------------------------------------------------------
+# --- 1. Segmentation ----------------------------------------------------------------------
 
 def guess_near_side(xyz: FloatArray, config: InspectionConfig) -> int:
     """The sign of y of the side the sensors saw, from the points alone.
