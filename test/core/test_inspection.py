@@ -13,6 +13,7 @@ from scipy.spatial import cKDTree
 
 from lidar_fhwa.core.errors import ConfigError, InspectionError
 from lidar_fhwa.core.inspection import (
+    DENSE_VOXELS,
     CarriageMeasurement,
     InspectionConfig,
     dust_echoes,
@@ -273,9 +274,11 @@ def test_the_smallest_eigenvector_is_numpys_for_planes_lines_and_balls(
 def test_thinning_keeps_the_first_point_of_every_occupied_voxel(stray: bool) -> None:
     rng = np.random.default_rng(7)
     # On both sides of the origin, as a vehicle frame's points are, five a voxel, with
-    # duplicate rows; an echo 2 km off spreads the voxels past a dense grid's.
+    # duplicate rows; an echo 300 m off spreads the voxels past a dense grid's.
     xyz = rng.uniform((-0.6, -0.15, 0.0), (0.6, 0.15, 0.3), (20000, 3))
-    xyz = np.vstack([xyz, xyz[:50], [[2000.0, 0.0, 1.0]] if stray else np.empty((0, 3))])
+    xyz = np.vstack([xyz, xyz[:50], [[300.0, 20.0, 10.0]] if stray else np.empty((0, 3))])
+    spread = np.prod(np.floor(np.ptp(xyz, axis=0) / 0.03) + 1)
+    assert (spread > DENSE_VOXELS) == stray
     thin = voxel_thin(xyz, 0.03)
     keys = np.floor((xyz - xyz.min(axis=0)) / 0.03).astype(np.int64)
     voxels, first = np.unique(keys, axis=0, return_index=True)
