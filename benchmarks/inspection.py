@@ -1,7 +1,7 @@
 """Carriage inspection against the simulator's truth: station passes and the paper's trucks.
 
     ./lidar-fhwa env -- python benchmarks/inspection.py [--seed 0] [--passes 20]
-        [--repeats 10] [--speed-error 0.01] [--workers 1]
+        [--repeats 10] [--speed-error 0.01] [--workers 1] [--baseline FILE]
 
 Each pass is one truck driven through the simulated inspection station past both Livox HAPs
 (`lidar_fhwa.sim.inspection_passes`), reconstructed with the tracker's speed ``speed-error``
@@ -18,16 +18,22 @@ off (issue 4 measured 1 %), and measured by `inspect_carriage`. Two tables:
    and dust each time): mean and standard deviation of each dimension against the truth.
 
 Also the time of one `inspect_carriage` call (one core) and of the model it was given, and
-the time on about 1.2 M raw points of each paper truck (the issue's merged dual-Livox frame).
+the time on about 1.2 M raw points of each paper truck (the issue's merged dual-Livox frame);
+with ``--baseline``, an earlier checkout's code timed in turn with ours on those frames.
+``--passes 0 --repeats 0`` times the frames alone.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -119,11 +125,15 @@ RAW_POINTS = 1_200_000
 """Points of the issue's merged dual-Livox frame (the paper's: about 1.2 M)."""
 
 
-def raw_points_time(spec: CarriageSpec, seed: int) -> tuple[int, float]:
+def raw_points_time(spec: CarriageSpec, seed: int, baseline: ModuleType | None = None,
+                    ) -> tuple[int, float, float]:
     """Points and CPU seconds (one core, the least of three runs) of `inspect_carriage` on a
     pass's raw points, the densest sweeps until :data:`RAW_POINTS`, each point moved into the
     vehicle frame by the truck's true motion at its own time: a frame as large as the issue's,
-    where the station's models hold about a third of that."""
+    where the station's models hold about a third of that. With a ``baseline`` module, its
+    `inspect_carriage` runs in turn with ours (the least of seven runs each), and its seconds
+    come third (NaN without one): this host's speed drifts, so codes are compared side by
+    side."""
     inspection = simulate_inspection_pass(carriage_truck(spec), PassOptions(), seed=seed)
     vehicle = inspection.vehicle
     clouds = []
@@ -135,13 +145,29 @@ def raw_points_time(spec: CarriageSpec, seed: int) -> tuple[int, float]:
     clouds.sort(key=len, reverse=True)
     count = int(np.searchsorted(np.cumsum([len(c) for c in clouds]), RAW_POINTS)) + 1
     xyz = np.concatenate(clouds[:count])
-    spent = []
+    codes = [inspect_carriage] + ([baseline.inspect_carriage] if baseline else [])
+    spent: list[list[float]] = [[] for _ in codes]
     with threadpool_limits(1):
-        for _ in range(3):
-            start = time.process_time()
-            inspect_carriage(xyz, near=inspection.near)
-            spent.append(time.process_time() - start)
-    return len(xyz), min(spent)
+        for _ in range(7 if baseline else 3):
+            for code, seconds in zip(codes, spent, strict=True):
+                start = time.process_time()
+                code(xyz, near=inspection.near)
+                seconds.append(time.process_time() - start)
+    return len(xyz), min(spent[0]), min(spent[1]) if baseline else math.nan
+
+
+def load_baseline(path: Path) -> ModuleType:
+    """Another checkout's ``lidar_fhwa/core/inspection.py`` (``git show
+    REV:lidar_fhwa/core/inspection.py > FILE``), loaded beside ours in ``lidar_fhwa.core``, so
+    its relative imports come from this checkout."""
+    spec = importlib.util.spec_from_file_location('lidar_fhwa.core.inspection_baseline', path)
+    if spec is None or spec.loader is None or not path.is_file():
+        msg = f'no Python module at {path}'
+        raise SystemExit(msg)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
 def share(flags: list[bool]) -> str:
@@ -191,7 +217,11 @@ def main() -> None:
     parser.add_argument('--speed-error', type=float, default=0.01,
                         help="the tracker's speed error given to reconstruction")
     parser.add_argument('--workers', type=int, default=1, help='processes')
+    parser.add_argument('--baseline', type=Path,
+                        help="an earlier inspection.py, timed in turn with ours on the raw "
+                             "frames (git show REV:lidar_fhwa/core/inspection.py > FILE)")
     args = parser.parse_args()
+    baseline = load_baseline(args.baseline) if args.baseline else None
     rng = np.random.default_rng(args.seed)
     jobs = [(f'random_{i}', random_carriage_spec(rng), args.seed * 10_000 + i, args.speed_error)
             for i in range(args.passes)]
@@ -207,11 +237,17 @@ def main() -> None:
     print()
     paper_table([o for o in outcomes if not o.label.startswith('random_')])
     timed = [o for o in outcomes if not o.failed]
-    print(f'\ninspect_carriage: median {np.median([o.inspect_s for o in timed]):.2f} s CPU a '
-          f'model of median {np.median([o.model_points for o in timed]) / 1e3:.0f} k points')
+    if timed:
+        print(f'\ninspect_carriage: median {np.median([o.inspect_s for o in timed]):.2f} s CPU '
+              f'a model of median {np.median([o.model_points for o in timed]) / 1e3:.0f} k '
+              f'points')
     for k, (name, spec) in enumerate(PAPER_VEHICLES.items()):
-        points, seconds = raw_points_time(spec, args.seed * 10_000 + 1000 * (k + 1))
-        print(f'inspect_carriage on {points / 1e6:.2f} M raw points of {name}: {seconds:.2f} s CPU')
+        points, seconds, before = raw_points_time(spec, args.seed * 10_000 + 1000 * (k + 1),
+                                                  baseline)
+        line = f'inspect_carriage on {points / 1e6:.2f} M raw points of {name}: {seconds:.2f} s CPU'
+        if baseline:
+            line += f', the baseline {before:.2f} s ({seconds / before:.2f} of its time)'
+        print(line)
     for o in outcomes:
         if o.failed or (o.worst_m > REVIEW_ERROR_M and not o.needs_review):
             errors = {k: round(v, 3) for k, v in o.errors.items()}
