@@ -1,7 +1,7 @@
 """Carriage inspection against the simulator's truth: station passes and the paper's trucks.
 
     ./lidar-fhwa env -- python benchmarks/inspection.py [--seed 0] [--passes 20]
-        [--repeats 10] [--speed-error 0.01] [--workers 1] [--baseline FILE]
+        [--repeats 10] [--speed-error 0.01] [--workers 1] [--baseline FILE] [--default-heap]
 
 Each pass is one truck driven through the simulated inspection station past both Livox HAPs
 (`lidar_fhwa.sim.inspection_passes`), reconstructed with the tracker's speed ``speed-error``
@@ -20,7 +20,8 @@ off (issue 4 measured 1 %), and measured by `inspect_carriage`. Two tables:
 Also the time of one `inspect_carriage` call (one core) and of the model it was given, and
 the time on about 1.2 M raw points of each paper truck (the issue's merged dual-Livox frame);
 with ``--baseline``, an earlier checkout's code timed in turn with ours on those frames.
-``--passes 0 --repeats 0`` times the frames alone.
+``--passes 0 --repeats 0`` times the frames alone. The process keeps its freed memory as the
+nodes' do (`lidar_fhwa.heap`); ``--default-heap`` times it with glibc's default.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import math
+import resource
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -40,6 +42,7 @@ from threadpoolctl import threadpool_limits
 
 from lidar_fhwa.core.errors import CoreError
 from lidar_fhwa.core.inspection import inspect_carriage, point_at_pass_time
+from lidar_fhwa.heap import keep_freed_memory
 from lidar_fhwa.sim.inspection_passes import (
     MAX_SPEED_MPS,
     PAPER_VEHICLES,
@@ -125,15 +128,27 @@ RAW_POINTS = 1_200_000
 """Points of the issue's merged dual-Livox frame (the paper's: about 1.2 M)."""
 
 
+@dataclass(frozen=True)
+class FrameTime:
+    """`inspect_carriage` on one raw frame: its points, our CPU seconds (the least of the
+    calls), of them that call's in the kernel and its page faults, and the baseline's
+    seconds (NaN without one)."""
+
+    points: int
+    seconds: float
+    kernel_s: float
+    page_faults: int
+    baseline_s: float
+
+
 def raw_points_time(spec: CarriageSpec, seed: int, baseline: ModuleType | None = None,
-                    ) -> tuple[int, float, float]:
-    """Points and CPU seconds (one core, the least of three runs) of `inspect_carriage` on a
-    pass's raw points, the densest sweeps until :data:`RAW_POINTS`, each point moved into the
-    vehicle frame by the truck's true motion at its own time: a frame as large as the issue's,
-    where the station's models hold about a third of that. With a ``baseline`` module, its
-    `inspect_carriage` runs in turn with ours (the least of seven runs each), and its seconds
-    come third (NaN without one): this host's speed drifts, so codes are compared side by
-    side."""
+                    ) -> FrameTime:
+    """`inspect_carriage` timed (one core, the least of three runs) on a pass's raw points,
+    the densest sweeps until :data:`RAW_POINTS`, each point moved into the vehicle frame by
+    the truck's true motion at its own time: a frame as large as the issue's, where the
+    station's models hold about a third of that. With a ``baseline`` module, its
+    `inspect_carriage` runs in turn with ours (the least of seven runs each): this host's
+    speed drifts, so codes are compared side by side."""
     inspection = simulate_inspection_pass(carriage_truck(spec), PassOptions(), seed=seed)
     vehicle = inspection.vehicle
     clouds = []
@@ -147,13 +162,21 @@ def raw_points_time(spec: CarriageSpec, seed: int, baseline: ModuleType | None =
     xyz = np.concatenate(clouds[:count])
     codes = [inspect_carriage] + ([baseline.inspect_carriage] if baseline else [])
     spent: list[list[float]] = [[] for _ in codes]
+    kernel, faults = [], []
     with threadpool_limits(1):
         for _ in range(7 if baseline else 3):
             for code, seconds in zip(codes, spent, strict=True):
+                before = resource.getrusage(resource.RUSAGE_SELF)
                 start = time.process_time()
                 code(xyz, near=inspection.near)
                 seconds.append(time.process_time() - start)
-    return len(xyz), min(spent[0]), min(spent[1]) if baseline else math.nan
+                after = resource.getrusage(resource.RUSAGE_SELF)
+                if code is inspect_carriage:
+                    kernel.append(after.ru_stime - before.ru_stime)
+                    faults.append(after.ru_minflt - before.ru_minflt)
+    least = int(np.argmin(spent[0]))
+    return FrameTime(len(xyz), spent[0][least], kernel[least], faults[least],
+                     min(spent[1]) if baseline else math.nan)
 
 
 def load_baseline(path: Path) -> ModuleType:
@@ -217,10 +240,16 @@ def main() -> None:
     parser.add_argument('--speed-error', type=float, default=0.01,
                         help="the tracker's speed error given to reconstruction")
     parser.add_argument('--workers', type=int, default=1, help='processes')
+    parser.add_argument('--default-heap', action='store_true',
+                        help="glibc's default heap, not the nodes' (lidar_fhwa.heap)")
     parser.add_argument('--baseline', type=Path,
                         help="an earlier inspection.py, timed in turn with ours on the raw "
                              "frames (git show REV:lidar_fhwa/core/inspection.py > FILE)")
     args = parser.parse_args()
+    # The heap as every node's process keeps it, here and in the workers.
+    heap_setting = None if args.default_heap else keep_freed_memory
+    if heap_setting:
+        heap_setting()
     baseline = load_baseline(args.baseline) if args.baseline else None
     rng = np.random.default_rng(args.seed)
     jobs = [(f'random_{i}', random_carriage_spec(rng), args.seed * 10_000 + i, args.speed_error)
@@ -228,7 +257,7 @@ def main() -> None:
     jobs += [(name, spec, args.seed * 10_000 + 1000 * (k + 1) + r, args.speed_error)
              for k, (name, spec) in enumerate(PAPER_VEHICLES.items())
              for r in range(args.repeats)]
-    with ProcessPoolExecutor(args.workers) as pool:
+    with ProcessPoolExecutor(args.workers, initializer=heap_setting) as pool:
         outcomes = list(pool.map(run_pass, jobs))
     random_passes = [o for o in outcomes if o.label.startswith('random_')]
     print(f'seed {args.seed}, speed error {args.speed_error:+.0%}, tolerance +-5 cm '
@@ -242,11 +271,13 @@ def main() -> None:
               f'a model of median {np.median([o.model_points for o in timed]) / 1e3:.0f} k '
               f'points')
     for k, (name, spec) in enumerate(PAPER_VEHICLES.items()):
-        points, seconds, before = raw_points_time(spec, args.seed * 10_000 + 1000 * (k + 1),
-                                                  baseline)
-        line = f'inspect_carriage on {points / 1e6:.2f} M raw points of {name}: {seconds:.2f} s CPU'
+        frame = raw_points_time(spec, args.seed * 10_000 + 1000 * (k + 1), baseline)
+        line = (f'inspect_carriage on {frame.points / 1e6:.2f} M raw points of {name}: '
+                f'{frame.seconds:.2f} s CPU ({frame.kernel_s:.3f} s in the kernel, '
+                f'{frame.page_faults} page faults)')
         if baseline:
-            line += f', the baseline {before:.2f} s ({seconds / before:.2f} of its time)'
+            line += (f', the baseline {frame.baseline_s:.2f} s '
+                     f'({frame.seconds / frame.baseline_s:.2f} of its time)')
         print(line)
     for o in outcomes:
         if o.failed or (o.worst_m > REVIEW_ERROR_M and not o.needs_review):

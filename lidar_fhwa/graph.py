@@ -17,6 +17,7 @@ from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from lidar_fhwa.heap import keep_freed_memory
 from lidar_fhwa.launch_script import ALL_NODES, LaunchScript
 from lidar_fhwa.nodes.base import ParameterValueError, StageNode, one_blas_thread
 
@@ -33,6 +34,7 @@ def node_cli_args(name: str, params: Sequence[object], overrides: Sequence[str])
 def run_in_process(script: LaunchScript, overrides: Mapping[str, Sequence[str]]) -> int:
     """Run the graph until its source finishes or SIGINT; exit code 0 when all went well."""
     one_blas_thread()
+    keep_freed_memory()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}

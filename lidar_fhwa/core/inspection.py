@@ -430,7 +430,8 @@ def dust_echoes(xyz: FloatArray, tree: cKDTree, pairs: IndexArray, distance_m: F
     """
     k = min(neighbours, len(xyz) - 1)
     rng = np.random.default_rng(seed)
-    sample = rng.choice(len(xyz), min(len(xyz), DUST_SAMPLE), replace=False)
+    # Queried in the cloud's order: 5 k random ones took 1.6 times as long here.
+    sample = np.sort(rng.choice(len(xyz), min(len(xyz), DUST_SAMPLE), replace=False))
     mean = tree.query(xyz[sample], k + 1)[0][:, 1:].mean(axis=1)
     median = float(np.median(mean))
     spread = 1.4826 * float(np.median(np.abs(mean - median)))

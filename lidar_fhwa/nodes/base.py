@@ -35,6 +35,8 @@ from rclpy.qos import (
 from rclpy.signals import SignalHandlerOptions
 from threadpoolctl import threadpool_limits
 
+from lidar_fhwa.heap import keep_freed_memory
+
 # Sensor data: best effort, keep last 5 (DESIGN.md, "QoS").
 SENSOR_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=5,
@@ -169,6 +171,7 @@ def one_blas_thread() -> None:
 def run_node(node_class: type[StageNode], args: list[str] | None = None) -> int:
     """Body of every node's `main()`: init, spin until finished or signalled, drain, exit."""
     one_blas_thread()
+    keep_freed_memory()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
 
