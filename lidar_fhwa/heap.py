@@ -4,8 +4,9 @@ A 1.2 M-point vehicle model goes through dozens of numpy temporaries of 1-30 MB 
 malloc maps a large block fresh from the kernel and unmaps it when freed, or trims the heap
 once its top holds more free than twice the last such block: either way the next temporary
 is page-faulted in anew, page by page. Measured here on the benchmark's four 1.2 M-point
-frames (`benchmarks/inspection.py`), `inspect_carriage` took 110 k page faults a frame by
-default and 15 k with this setting.
+frames (`benchmarks/inspection.py` against its `--default-heap`): `inspect_carriage` took
+14-30 k page faults and 0.03-0.14 s in the kernel a call by default, and none once the heap
+had grown with this setting.
 """
 
 from __future__ import annotations
@@ -32,5 +33,6 @@ def keep_freed_memory() -> bool:
     mallopt = getattr(ctypes.CDLL(None), 'mallopt', None)
     if mallopt is None:
         return False
-    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(
-        mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    # mallopt returns 1 where it took the value.
+    return (mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD) == 1
+            and mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD) == 1)
