@@ -348,7 +348,7 @@ def inspect_carriage(points: npt.ArrayLike,
         icp_iterations=iterations)
 
 
-# --- 2. Dust ------------------------------------------------------------------------------
+# --- 2. Thinning and dust -----------------------------------------------------------------
 
 DENSE_VOXELS = 50_000_000
 """Most voxels :func:`voxel_thin` marks in a dense grid (200 MB of indices); a cloud spread
