@@ -11,9 +11,10 @@ off (issue 4 measured 1 %), and measured by `inspect_carriage`. Two tables:
    the walls, or closed; 4.5-13 m; up to 20 km/h; either direction; dust up to 0.02 echoes
    a ray): the share of passes within +-5 cm for length, width, height and floor height,
    tie bars all found within +-5 cm (and those standing clear of the cargo, where the others
-   lie buried in it: found, and no other), the right-rear top corner within +-8 cm in the station
-   frame at the pass time, and how many passes with a true error over 10 cm (length, width,
-   height, floor or corner) were flagged ``needs_review``.
+   lie buried in it: found, and no bar where there is none; one half in the load may be found
+   or not), the right-rear top corner within +-8 cm in the station frame at the pass time,
+   and how many passes with a true error over 10 cm (length, width, height, floor or
+   corner) were flagged ``needs_review``.
 2. The paper's four trucks (its Table 1) measured ``--repeats`` times each (new seed, speed
    and dust each time): mean and standard deviation of each dimension against the truth.
 
@@ -70,7 +71,8 @@ class Outcome:
     bars_ok: bool | None
     """All tie bars found within 5 cm (None: the carriage has none)."""
     seen_bars_ok: bool | None
-    """Those that stand clear of the cargo found within 5 cm, and no other."""
+    """Those that stand clear of the cargo found within 5 cm, and no bar where there is
+    none: a bar half in the load may be found or not."""
     corner_m: float
     needs_review: bool
     reasons: tuple[str, ...]
@@ -88,6 +90,16 @@ def bars_match(found: tuple[float, ...], truth: tuple[float, ...]) -> bool:
     """As many bars as the truth, each within 5 cm."""
     return len(found) == len(truth) and bool(
         np.all(np.abs(np.subtract(found, truth)) <= TOLERANCE_M))
+
+
+def clear_bars_match(found: tuple[float, ...], clear: tuple[float, ...],
+                     truth: tuple[float, ...]) -> bool:
+    """Each bar clear of the cargo found within 5 cm, and each bar found within 5 cm of its
+    own true one."""
+    nearest = [int(np.argmin(np.abs(np.subtract(truth, x)))) for x in found]
+    return (all(np.any(np.abs(np.subtract(found, x)) <= TOLERANCE_M) for x in clear)
+            and all(abs(x - truth[k]) <= TOLERANCE_M for x, k in zip(found, nearest, strict=True))
+            and len(set(nearest)) == len(found))
 
 
 def run_pass(job: tuple[str, CarriageSpec, int, float]) -> Outcome:
@@ -115,8 +127,8 @@ def run_pass(job: tuple[str, CarriageSpec, int, float]) -> Outcome:
                        math.nan, 0)
     errors = {k: getattr(m, k) - getattr(truth, k) for k in DIMENSIONS}
     bars_ok = bars_match(m.tie_bars_x_m, truth.tie_bars_x_m) if truth.tie_bars_x_m else None
-    seen_bars_ok = (bars_match(m.tie_bars_x_m, spec.visible_tie_bars_x_m)
-                    if truth.tie_bars_x_m else None)
+    seen_bars_ok = (clear_bars_match(m.tie_bars_x_m, spec.visible_tie_bars_x_m,
+                                     truth.tie_bars_x_m) if truth.tie_bars_x_m else None)
     corner = point_at_pass_time(m.rear_corner, frame_stamps_ns=model.frame_stamps_ns,
                                 frame_poses=model.frame_poses, pass_time_ns=model.pass_time_ns)
     return Outcome(label, spec.open_top, errors, bars_ok, seen_bars_ok,

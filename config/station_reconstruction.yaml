@@ -15,4 +15,6 @@
     reskew_mps: 0.05                 # a second de-skewing pass from 0.05 m/s off the tracker
     centre_sigma_m: 0.1              # the tracker's box centres smoothed: a truck longer than
                                      # the view has its centre placed from whichever end shows
+    prior_accel_sigma_mps2: 0.1      # trucks crawl through steadily: one registration a wall's
+                                     # thickness off bends the pass no more than its neighbours allow
     registration: {fine_voxel_m: 0.04}

@@ -503,8 +503,16 @@ def segment_carriage(xyz: FloatArray, config: InspectionConfig, near: int | None
     # The emptiest sparse run ending in that stretch, the longest of equals: the cab's own
     # side may hold short ones, and a wall that the cab hides from the upper sensor thins
     # over half a metre (4 points a bin where the gap held 0 or 1, and the wall 14).
+    # Emptiest by the median bin: by the mean, one stray point in a 0.9 m cab gap lost it
+    # to three empty bins of a cab's sparse side, or of a carriage's, and the carriage came
+    # out 1.2 m long or 2.3 m short. And sparse across the whole width as well: a stretch
+    # of the near side no frame saw (0.26 m of an 8 m carriage's) still shows the far wall
+    # or the load beyond it, where the gap behind the cab shows nothing.
+    across = np.bincount(((band[:, 0] - x0) / config.bin_m).astype(np.int64).clip(0),
+                         minlength=len(counts))[:len(counts)]
+    sparse &= across < config.gap_density * float(np.median(across[across > 0]))
     edges = np.flatnonzero(np.diff(np.r_[0, sparse.astype(np.int8), 0]))
-    runs = [(float(counts[start:stop].mean()), start - stop, start)
+    runs = [(float(np.median(counts[start:stop])), start - stop, start)
             for start, stop in zip(edges[::2], edges[1::2], strict=True)
             if stop - start >= round(config.cab_gap_m / config.bin_m) and first <= stop <= last]
     gap = bool(runs)
@@ -790,13 +798,15 @@ def _rear_face(x: FloatArray, least: int = 30) -> float:
     return float(np.median(near)) if len(near) >= least else math.nan
 
 
-def _floor_edge(plane: FloatArray, slice_m: float = 0.25, least: int = 10) -> float:
+def floor_edge(plane: FloatArray, slice_m: float = 0.25, least: int = 10) -> float:
     """The side face's lower edge: the highest of the lower ends its slices along x agree on.
 
     A slice's lowest point is the floor's edge, or lower where a tyre's outer face stands
     flush with the side (dual tyres 1-8 cm inside a van's side) or a skirt hangs: the
     slices over tyres spread below the floor, those between them agree on it. The highest
-    2 cm bin that holds a fifth of the slices' lower ends wins.
+    4 cm window (of 2 cm bins) that holds a fifth of the slices' lower ends wins: a floor's
+    edge that fell on a bin's border split its ends 7 and 7 of 41, and a tandem's tyres,
+    17 at the lowest bin, won.
     """
     keys = np.floor(plane[:, 0] / slice_m).astype(np.int64)
     lows = np.array([plane[keys == k, 2].min() for k in np.unique(keys)
@@ -804,11 +814,12 @@ def _floor_edge(plane: FloatArray, slice_m: float = 0.25, least: int = 10) -> fl
     if not lows.size:
         return math.nan
     bins = np.floor(lows / 0.02).astype(np.int64)
-    values, counts = np.unique(bins, return_counts=True)
-    agreed = values[counts >= max(2, 0.2 * len(lows))]
+    counts = np.bincount(bins - bins.min())
+    windows = counts + np.r_[counts[1:], 0]  # the ends in bins b and b + 1
+    agreed = np.flatnonzero(windows >= max(2, 0.2 * len(lows)))
     if not agreed.size:
         return float(np.median(lows))
-    top = (agreed.max() + 0.5) * 0.02
+    top = (bins.min() + agreed.max() + 1) * 0.02
     return float(np.median(lows[np.abs(lows - top) <= 0.03]))
 
 
@@ -851,7 +862,7 @@ def _fit_box(smooth: FloatArray, normals: FloatArray, near: int,
     # On the plane by position, whatever the normal: where the face meets the underside
     # the smoothed normals tilt.
     plane = smooth[(np.abs(y - y_near) < 0.02) & (z >= config.min_floor_height_m)]
-    floor = _floor_edge(plane)
+    floor = floor_edge(plane)
     if math.isnan(floor):
         reasons.append('floor_unseen')
     else:
@@ -971,22 +982,43 @@ def find_tie_bars(local: FloatArray, normals: FloatArray, box: _Box, config: Ins
     bars = []
     for group in groups:
         chosen = np.isin(labels, group)
-        members = bar_layer[chosen]
-        if len(members) < 10:
-            continue
-        narrow, shallow, spans = _bar_shape(members, half, config)
-        if narrow and shallow and spans:
-            bars.append(float(np.median(members[:, 0])))
-        elif narrow and spans and len(members) >= 40:
-            # Too deep only: a bar may stand over a slope of the cargo a few cm below it.
-            # The upper of two height components is a bar if slender and its faces turn.
-            split = _mixture(2, config.seed).fit(members[:, 2:3])
-            upper = split.predict(members[:, 2:3]) == int(np.argmax(split.means_[:, 0]))
-            if (np.count_nonzero(upper) >= 10 and all(_bar_shape(members[upper], half, config))
-                    and normal_alignment(layer_normals[chosen][upper])
-                    < config.tie_bar_max_alignment):
-                bars.append(float(np.median(members[upper, 0])))
+        if np.count_nonzero(chosen) >= 10:
+            bar = _bar_within(bar_layer[chosen], layer_normals[chosen], half, config)
+            if bar is not None:
+                bars.append(bar)
     return tuple(sorted(bars))
+
+
+TIE_BAR_SPLITS = 2
+"""How many times a cluster too deep or too wide for a bar is split to find one in it."""
+
+
+def _bar_within(members: FloatArray, normals: FloatArray, half: float,
+                config: InspectionConfig, splits: int = TIE_BAR_SPLITS) -> float | None:
+    """The x of the tie bar among these points of the bar layer, if they hold one.
+
+    As slender as a bar: its median. Too deep or too wide, yet spanning the width: a bar
+    may stand a few cm over a slope of the cargo, or beside the top of a heap level with
+    it, and one component held both. Split by a two-component mixture over the height
+    (the upper part kept) or along x, a part is a bar if slender and its faces turn.
+    """
+    narrow, shallow, spans = _bar_shape(members, half, config)
+    if narrow and shallow and spans:
+        if splits < TIE_BAR_SPLITS and normal_alignment(normals) >= config.tie_bar_max_alignment:
+            return None
+        return float(np.median(members[:, 0]))
+    if not spans or splits == 0 or len(members) < 40:
+        return None
+    axis = 0 if shallow else 2
+    split = _mixture(2, config.seed).fit(members[:, axis:axis + 1])
+    part_of = split.predict(members[:, axis:axis + 1])
+    for part in ((0, 1) if axis == 0 else (int(np.argmax(split.means_[:, 0])),)):
+        mine = part_of == part
+        if np.count_nonzero(mine) >= 10:
+            bar = _bar_within(members[mine], normals[mine], half, config, splits - 1)
+            if bar is not None:
+                return bar
+    return None
 
 
 def _bar_shape(members: FloatArray, half: float, config: InspectionConfig,

@@ -53,7 +53,8 @@ DUST_MARGIN_M = 0.6
 """Dust echoes this close to the truck's box are kept with its points."""
 STATION_RECONSTRUCTION = ReconstructionConfig(
     max_frames=15, voxel_m=0.02, max_source_points=3000, reverse_check_m=0.1,
-    reskew_mps=0.05, centre_sigma_m=0.1, registration=RegistrationConfig(fine_voxel_m=0.04))
+    reskew_mps=0.05, centre_sigma_m=0.1, prior_accel_sigma_mps2=0.1,
+    registration=RegistrationConfig(fine_voxel_m=0.04))
 """Reconstruction for the station's dense dual-HAP frames, as
 ``config/station_reconstruction.yaml`` sets it: 15 frames cover the carriage (a HAP frame
 holds 10-40 thousand of a truck's points) and 2 cm voxels keep the edges the inspection
@@ -65,7 +66,11 @@ within 5 cm long in 7 of 8 passes, not 2. Each registration also runs the other 
 within 5 cm. The tracker's box centres are smoothed (``centre_sigma_m``): a truck longer
 than the view has its centre placed from whichever end shows, 0.2-0.6 m astray. A second
 de-skewing pass runs from 0.05 m/s off (``reskew_mps``): a speed 3 % off cost 4.3 cm of
-length without it."""
+length without it. The velocity may change by 0.1 m/s^2, not 1
+(``prior_accel_sigma_mps2``): a truck crawls through the station steadily, and a
+registration across the sensors matched an open carriage's end wall's inner face, seen
+before, to its outer face, seen after, 2.4-4.4 cm off the truth; held to its neighbours'
+motion, that one edge no longer shortens the model."""
 
 
 @dataclass(frozen=True)

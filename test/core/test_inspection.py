@@ -17,11 +17,13 @@ from lidar_fhwa.core.inspection import (
     CarriageMeasurement,
     InspectionConfig,
     dust_echoes,
+    floor_edge,
     inspect_carriage,
     mls_smooth,
     normal_alignment,
     pair_distances,
     point_at_pass_time,
+    segment_carriage,
     smallest_eigenvector,
     voxel_thin,
 )
@@ -175,10 +177,14 @@ def test_a_load_level_with_the_walls_leaves_the_carriage_open_and_its_clear_bars
     spec = CASES['heaped_level'][0]
     m = measured('heaped_level')
     assert m.open_top
-    # The heap buries the four middle bars; the two over its slopes stand clear.
+    # The level heap reaches 3.5 cm up the four middle bars' 6 cm; the two over its slopes
+    # stand clear. Those are found, and no bar where there is none (a bar 2.5 cm proud of
+    # the heap may be found or not).
     assert len(spec.visible_tie_bars_x_m) == 2
-    assert len(m.tie_bars_x_m) == 2, m.tie_bars_x_m
-    assert np.allclose(m.tie_bars_x_m, spec.visible_tie_bars_x_m, atol=TOLERANCE_M)
+    for x in spec.visible_tie_bars_x_m:
+        assert np.min(np.abs(np.subtract(m.tie_bars_x_m, x))) <= TOLERANCE_M, m.tie_bars_x_m
+    for x in m.tie_bars_x_m:
+        assert np.min(np.abs(np.subtract(spec.tie_bars_x_m, x))) <= TOLERANCE_M, m.tie_bars_x_m
 
 
 @pytest.mark.parametrize(('case', 'visible'), [
@@ -377,6 +383,40 @@ def test_a_model_with_a_misregistered_rear_is_flagged_for_review() -> None:
 def test_points_that_are_no_model_raise(points: np.ndarray, match: str) -> None:
     with pytest.raises(InspectionError, match=match):
         inspect_carriage(points)
+
+
+@pytest.mark.parametrize(('unseen_m', 'far_wall'), [(0.1, False), (0.4, True)],
+                         ids=['short_hole', 'long_hole_far_wall_seen'])
+def test_the_cab_gap_holding_a_stray_point_is_still_the_gap(unseen_m: float,
+                                                            far_wall: bool) -> None:
+    # The near side's face in the side band, 10 points a 2 cm bin: a carriage from x = 0 to
+    # 8 m with a stretch at 5.5 m that no sensor saw, a 0.3 m cab gap with one stray echo
+    # in it, the cab's side to 10.3 m; and maybe the carriage's far wall, seen through its
+    # open top, there where the near side is not.
+    x, z = np.meshgrid(np.arange(0.0, 10.3, 0.01), np.arange(1.5, 2.41, 0.2))
+    side = np.column_stack([x.ravel(), np.full(x.size, -1.25), z.ravel()])
+    unseen = (side[:, 0] >= 5.5) & (side[:, 0] < 5.5 + unseen_m)
+    gap = (side[:, 0] >= 8.0) & (side[:, 0] < 8.3)
+    points = [side[~unseen & ~gap], [[8.15, -1.25, 2.0]]]
+    if far_wall:
+        inner = side[side[:, 0] < 8.0] * (1.0, -1.0, 1.0)
+        points.append(inner[::2])
+    rear, front, near, found = segment_carriage(np.vstack(points), InspectionConfig(), near=-1)
+    assert found and near == -1
+    assert rear == pytest.approx(0.0, abs=0.02)
+    assert front == pytest.approx(8.0, abs=0.03)
+
+
+def test_the_floors_edge_is_found_where_it_falls_on_a_bins_border() -> None:
+    # The near side's face in 41 slices of 0.25 m, each seen from its lowest point up:
+    # 21 slices over tyres flush with the side reach down to 0.50-0.54 m; the other 20 end
+    # at the floor's edge, 1.28 m, with 1 cm of scatter, and 4 of them a little higher.
+    lows = np.r_[[0.50] * 17, [0.52] * 3, 0.54, np.linspace(1.272, 1.279, 7),
+                 np.linspace(1.281, 1.288, 7), [1.30] * 3, 1.32, 1.38, 1.40]
+    plane = np.vstack([np.column_stack([np.full(30, 0.25 * k + 0.1), np.zeros(30),
+                                        np.linspace(low, 2.5, 30)])
+                       for k, low in enumerate(np.random.default_rng(10).permutation(lows))])
+    assert floor_edge(plane) == pytest.approx(1.28, abs=0.01)
 
 
 def test_a_car_has_no_carriage_to_measure() -> None:
