@@ -939,6 +939,8 @@ def find_tie_bars(local: FloatArray, normals: FloatArray, box: _Box, config: Ins
     refused for the slope's points level with it. Where a slope passed a few cm under a bar,
     one component held both, as narrow as a bar but deeper: the upper of two components
     over its height is judged alone (the benchmark's one bar clear of the cargo missed).
+    A component too wide, beside a heap's top level with the bar, is split along x the
+    same way (:func:`_bar_within`).
     """
     half = box.width / 2
     inside = ((local[:, 0] > 0.15) & (local[:, 0] < box.length - 0.15)
