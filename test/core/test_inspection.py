@@ -409,8 +409,9 @@ def test_the_cab_gap_holding_a_stray_point_is_still_the_gap(unseen_m: float,
 
 def test_the_floors_edge_is_found_where_it_falls_on_a_bins_border() -> None:
     # The near side's face in 41 slices of 0.25 m, each seen from its lowest point up:
-    # 21 slices over tyres flush with the side reach down to 0.50-0.54 m; the other 20 end
-    # at the floor's edge, 1.28 m, with 1 cm of scatter, and 4 of them a little higher.
+    # 21 slices over tyres flush with the side reach down to 0.50-0.54 m; of the other 20,
+    # 14 end within 1 cm of the floor's edge, 1.28 m, 7 on each side of a bin's border,
+    # and 6 up to 12 cm higher.
     lows = np.r_[[0.50] * 17, [0.52] * 3, 0.54, np.linspace(1.272, 1.279, 7),
                  np.linspace(1.281, 1.288, 7), [1.30] * 3, 1.32, 1.38, 1.40]
     plane = np.vstack([np.column_stack([np.full(30, 0.25 * k + 0.1), np.zeros(30),
