@@ -9,7 +9,8 @@ import random
 import shutil
 import subprocess
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -108,9 +109,29 @@ def station_sources(source: str) -> list[str]:
     return [f'ingest.sources=[{sources}]', *tf]
 
 
+@contextmanager
+def _replay_domain(asked: int | None) -> Iterator[None]:
+    """The replay's graph on ROS domain ``asked``, else on one of its own
+    (:mod:`lidar_fhwa.domains`), DDS kept on this host unless the environment says
+    otherwise: the nodes (and, in process, this one) inherit both."""
+    from lidar_fhwa.domains import DomainError, check_domain, own_domain
+
+    try:
+        with (nullcontext(check_domain(asked)) if asked is not None
+              else own_domain(os.environ.get('ROS_DOMAIN_ID'))) as domain:
+            os.environ['ROS_DOMAIN_ID'] = str(domain)
+            os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+            say(f'replay graph on ROS domain {domain} '
+                f'({os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"].lower()} discovery): watch it '
+                f'with ROS_DOMAIN_ID={domain}')
+            yield
+    except DomainError as error:
+        raise UserError(str(error)) from error
+
+
 def replay(source: str, *, report: Path, topic: str | None, rate: float, in_process: bool,
            extra: Sequence[str] = (), station: bool = False,
-           reconstruction_workers: int = 1) -> int:
+           reconstruction_workers: int = 1, domain: int | None = None) -> int:
     records = report.with_suffix('.records.jsonl')
     records.unlink(missing_ok=True)
     # The recorder's model files of an earlier run would pass for this run's.
@@ -124,7 +145,8 @@ def replay(source: str, *, report: Path, topic: str | None, rate: float, in_proc
         f'recorder.report_path={report.resolve()}', f'recorder.records_path={records.resolve()}',
         *extra,
     ], reconstruction_workers=reconstruction_workers)
-    code = _supervise(script, overrides, in_process)
+    with _replay_domain(domain):
+        code = _supervise(script, overrides, in_process)
     if not report.exists():
         raise UserError(f'the replay wrote no report (exit code {code}); see the log above')
     from lidar_fhwa.eval.report import format_carriage_table, format_vehicle_table
@@ -144,7 +166,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UserError('--station reads every point topic of the bag: leave out --topic')
     return replay(args.bag, report=Path(args.report), topic=args.topic, rate=args.rate,
                   in_process=args.in_process, extra=args.param, station=args.station,
-                  reconstruction_workers=args.reconstruction_workers)
+                  reconstruction_workers=args.reconstruction_workers, domain=args.domain)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -587,6 +609,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--station', action='store_true',
                    help='an inspection-station bag: the two-Livox graph with carriage '
                         'inspection (launch_scripts/station_replay.yaml)')
+    p.add_argument('--domain', type=int, metavar='N',
+                   help='ROS domain of its graph (default: one that no other replay on this '
+                        'host holds and that is not $ROS_DOMAIN_ID, where a live graph runs)')
     graph_options(p)
     p.set_defaults(func=cmd_replay)
 

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import re
+import subprocess
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -15,6 +18,7 @@ if TYPE_CHECKING:
     from conftest import DemoRun  # test/conftest.py
 
 REAL = Path(__file__).resolve().parents[3] / 'shared' / 'data' / 'real'
+ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = Path(__file__).resolve().parents[2] / 'bags' / 'sample_roadside'
 VEHICLE_KEYS = {'id', 't_first', 't_last', 't_pass', 'direction', 'lateral_m', 'speed_mps',
                 'length_m', 'width_m', 'height_m', 'fhwa_class', 'class_scores', 'axle_count',
@@ -29,17 +33,40 @@ def check_schema(report: dict) -> None:
         assert set(vehicle) == VEHICLE_KEYS
 
 
-def test_replay_of_the_real_nebula_bag_reports_its_five_scans(run_cli, tmp_path: Path) -> None:
-    report_path = tmp_path / 'report.json'
-    done = run_cli('replay', str(REAL / 'vlp32c_nebula_bag'), '--report', str(report_path))
-    assert done.returncode == 0, done.stdout + done.stderr
-    report = json.loads(report_path.read_text())
-    check_schema(report)
-    assert report['frames'] == 5
-    assert report['frames_dropped'] == 0
-    assert 0.3 < report['duration_s'] < 0.5  # five scans 0.1 s apart
-    assert 'vlp32c_nebula_bag: 5 frames, 0 dropped' in done.stdout
-    assert 'graph ok' in done.stdout
+def test_two_replays_side_by_side_each_report_their_own_bag(
+        graph_env: dict[str, str], make_ground_bag, tmp_path: Path) -> None:
+    # Both started on one domain, as two operators' shells (or a live graph's) would be.
+    # On one domain the ground bag's report said it had replayed the real bag's 5 scans.
+    env = dict(graph_env, ROS_DOMAIN_ID='0')
+    bags = {REAL / 'vlp32c_nebula_bag': 5, make_ground_bag(tmp_path / 'ground', 30): 30}
+    runs = {bag: subprocess.Popen(
+        [sys.executable, '-m', 'lidar_fhwa.cli', 'replay', str(bag),
+         '--report', str(tmp_path / f'{bag.name}.json')],
+        cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for bag in bags}
+    outputs = {bag: run.communicate(timeout=180)[0] for bag, run in runs.items()}
+    domains = set()
+    for bag, frames in bags.items():
+        out = outputs[bag]
+        assert runs[bag].returncode == 0, out
+        report = json.loads((tmp_path / f'{bag.name}.json').read_text())
+        check_schema(report)
+        assert report['source'] == f'bag:{bag.resolve()}'
+        assert (report['frames'], report['frames_dropped']) == (frames, 0)
+        assert f'{bag.name}: {frames} frames, 0 dropped' in out
+        assert 'graph ok' in out
+        (domain,) = re.findall(r'^replay graph on ROS domain (\d+) \(localhost discovery\)',
+                               out, re.MULTILINE)
+        domains.add(domain)
+    assert len(domains) == 2
+
+
+def test_a_replay_on_a_domain_out_of_range_is_one_clear_error(run_cli, tmp_path: Path) -> None:
+    done = run_cli('replay', str(REAL / 'vlp32c_nebula_bag'), '--domain', '150',
+                   '--report', str(tmp_path / 'report.json'))
+    assert done.returncode == 1
+    assert 'a ROS 2 domain id is within 0..101 (portable on Linux), got 150' in done.stderr
+    assert not (tmp_path / 'report.json').exists()
 
 
 @pytest.mark.parametrize('in_process', [False, True], ids=['processes', 'one-process'])
