@@ -897,14 +897,16 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool
         [(h.extent.lo + h.extent.hi) / 2 for h in hits])[complete], config.end_fit_frames)
     reference_x = reference.at_times(times) if reference.known else None
     real_end = np.zeros(len(hits), dtype=bool)
-    for i, hit in enumerate(hits):
-        # Each frame's centre from its anchor end, now that the whole length is known.
+
+    def place(i: int, x: float | None) -> None:
+        # Frame i's centre from its anchor end, now that the whole length is known: the end
+        # whose placing lies nearest ``x`` (where the vehicle is known to be) if given.
+        hit = hits[i]
         e, anchor = hit.extent, hit.anchor
         ends = {LOW: e.lo + length / 2, HIGH: e.hi - length / 2}
         if complete[i]:
             anchor = BOTH
-        elif reference_x is not None:
-            x = float(reference_x[i])
+        elif x is not None:
             anchor = min((LOW, HIGH), key=lambda edge: abs(ends[edge] - x))
         elif anchor == BOTH:  # whole against a length that has grown since
             seen = [edge for edge, h in zip((LOW, HIGH), hit.hidden, strict=True) if not h]
@@ -913,6 +915,30 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool
         centres[i] = ({**ends, BOTH: (e.lo + e.hi) / 2}[anchor],
                       e.y_centre(sensor_y, track.width_m))
         real_end[i] = anchor == BOTH or not hit.hidden[0 if anchor == LOW else 1]
+
+    if reference_x is None:
+        for i in range(len(hits)):
+            place(i, None)
+    else:
+        # Between whole-vehicle frames, where they say; beyond them, frame by frame from the
+        # centres placed last: a line through the whole frames' ends, carried on for
+        # seconds, missed a truck pulling away from a stop at 1.5 m/s^2 by metres, and took
+        # the front end that the view's edge cut for the front.
+        inside = np.flatnonzero(complete)
+        first, last = int(inside[0]), int(inside[-1])
+        for i in range(first, last + 1):
+            place(i, float(reference_x[i]))
+        k = config.end_fit_frames
+        ahead = list(range(max(first, last - k + 1), last + 1))  # the nearest last
+        behind = list(range(min(last, first + k - 1), first - 1, -1))
+        for placed, run in ((ahead, range(last + 1, len(hits))),
+                            (behind, range(first - 1, -1, -1))):
+            for i in run:
+                near, far = placed[-1], placed[-min(k, len(placed))]
+                dt = times[near] - times[far]
+                speed = (centres[near, 0] - centres[far, 0]) / dt if dt else 0.0
+                place(i, float(centres[near, 0] + speed * (times[i] - times[near])))
+                placed.append(i)
     # Pieces that measured no end (or no near side) take the centre between their
     # neighbours' and stay out of the fits.
     for axis, measured in enumerate((np.array([h.measured_x for h in hits]),

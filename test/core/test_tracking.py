@@ -437,6 +437,23 @@ def test_the_speed_at_the_pass_is_the_spot_speed_of_a_braking_truck_not_its_mean
     assert abs(track.speed_mps - true_speed) > 1.0  # the mean over the stop is off by more
 
 
+def test_a_truck_pulling_away_from_a_stop_past_the_views_edge_is_placed_by_its_rear() -> None:
+    # As at the inspection station: a 17 m truck stands across the sensors' view (x from -11
+    # to +11.3 m, shorter than the truck), then pulls away at 1 m/s^2; its front end is cut
+    # by the view's edge while its rear follows it out.
+    t = np.arange(0.0, 40.0, 0.1)
+    x = np.where(t < 10.0, 0.0, 0.5 * 1.0 * np.clip(t - 10.0, 0.0, None) ** 2) - 0.5
+    trajectory = Trajectory(t, x)
+    frames = synthetic_pass(trajectory, 22.0, length_m=17.0,
+                            visible=lambda lo, hi: (max(lo, -11.0), min(hi, 11.3)))
+    (track,) = run(frames)[0]
+    measured_s = (track.measured_ns - SIM_START_NS) * 1e-9
+    error = track.centres_m[:, 0] - trajectory.x_at(measured_s)
+    leaving = measured_s > 12.0
+    assert leaving.sum() > 30
+    assert np.abs(error[leaving]).max() < 0.3
+
+
 def test_the_far_end_of_a_long_vehicle_coming_into_view_does_not_slow_its_track() -> None:
     trajectory = Trajectory.constant_speed(-60.0, 12.0)
     # The near (front) end is seen from 45 m; the rear only as it comes nearer.
