@@ -10,3 +10,7 @@
     # The object-type network learnt roadside VLP-32C views; an inspection lane carries
     # trucks only, so every track goes on.
     object_type_model: ""
+    # A truck longer than the view, pulling away from a stop: beyond the frames that showed
+    # it whole, its centres carried on frame by frame, not by one line, which took the front
+    # that the view's edge cut for its front (README, Inspection station).
+    carry_centres: true

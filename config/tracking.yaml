@@ -5,6 +5,8 @@
     max_missed_frames: 10            # frames a confirmed track coasts in plain view
     roi_x_m: [-100.0, 100.0]         # region of interest, road frame; tracks leaving it finish
     roi_y_m: [-50.0, 50.0]
+    carry_centres: false             # beyond the whole-vehicle frames, one line places the
+                                     # centres (the station carries them on frame by frame)
     frame_id: road
     status_period_s: 1.0
     # Object type of each finished track by PointNet (lidar_fhwa/core/object_type.py): a

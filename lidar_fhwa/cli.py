@@ -110,10 +110,10 @@ def station_sources(source: str) -> list[str]:
 
 
 @contextmanager
-def _replay_domain(asked: int | None) -> Iterator[None]:
+def _replay_environment(asked: int | None) -> Iterator[None]:
     """The replay's graph on ROS domain ``asked``, else on one of its own
-    (:mod:`lidar_fhwa.domains`), DDS kept on this host unless the environment says
-    otherwise: the nodes (and, in process, this one) inherit both."""
+    (:mod:`lidar_fhwa.domains`), DDS kept on this host and over UDP unless the environment
+    says otherwise: the nodes (and, in process, this one) inherit it."""
     from lidar_fhwa.domains import DomainError, check_domain, own_domain
 
     try:
@@ -121,6 +121,10 @@ def _replay_domain(asked: int | None) -> Iterator[None]:
               else own_domain(os.environ.get('ROS_DOMAIN_ID'))) as domain:
             os.environ['ROS_DOMAIN_ID'] = str(domain)
             os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+            # As the tests run (test_environment): a station truck's last observation (230
+            # frames, 14 M points), unacknowledged 12 s into the tracker's drain on a loaded
+            # host, was lost with Fast DDS's shared memory and arrived over UDP.
+            os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
             say(f'replay graph on ROS domain {domain} '
                 f'({os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"].lower()} discovery): watch it '
                 f'with ROS_DOMAIN_ID={domain}')
@@ -145,7 +149,7 @@ def replay(source: str, *, report: Path, topic: str | None, rate: float, in_proc
         f'recorder.report_path={report.resolve()}', f'recorder.records_path={records.resolve()}',
         *extra,
     ], reconstruction_workers=reconstruction_workers)
-    with _replay_domain(domain):
+    with _replay_environment(domain):
         code = _supervise(script, overrides, in_process)
     if not report.exists():
         raise UserError(f'the replay wrote no report (exit code {code}); see the log above')

@@ -161,6 +161,12 @@ class TrackerConfig:
         sensor_xy_m: Road x-y of the sensor [m].
         end_fit_frames: Frames at each end of a finished track fitted by a line to place its
             first and last positions for the mean velocity.
+        carry_centres: Beyond the frames that showed a vehicle whole, place each frame's
+            centre from the end nearest the centres placed last, frame by frame (the
+            inspection station, whose view is shorter than a truck pulling away from a stop),
+            not from one line through those frames' ends. Off on the roadside: on its
+            scenarios frame by frame lost one of 181 vehicles of ``heavy_occlusion`` and
+            moved two seeds' speed p95 up (0.41 to 0.48, 0.08 to 0.11 m/s).
 
     """
 
@@ -203,6 +209,7 @@ class TrackerConfig:
     roi_y_m: tuple[float, float] = (-50.0, 50.0)
     sensor_xy_m: tuple[float, float] = (0.0, 0.0)
     end_fit_frames: int = 5
+    carry_centres: bool = False
 
     def __post_init__(self) -> None:
         """Check every value once, naming the field."""
@@ -919,6 +926,9 @@ def _centres(track: _Track) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool
     if reference_x is None:
         for i in range(len(hits)):
             place(i, None)
+    elif not config.carry_centres:
+        for i in range(len(hits)):
+            place(i, float(reference_x[i]))
     else:
         # Between whole-vehicle frames, where they say; beyond them, frame by frame from the
         # centres placed last: a line through the whole frames' ends, carried on for

@@ -46,6 +46,10 @@ from lidar_fhwa.nodes.convert import (
 SHIPPED_OBJECT_TYPE_MODEL = Path('models') / 'object_type.safetensors'
 
 
+DRAIN_LIMIT_S = 12.0
+"""Longest :meth:`TrackingNode.drain` waits [s]: under the supervisor's 15 s stop timeout."""
+
+
 class TrackingNode(StageNode):
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('tracking', **node_kwargs)
@@ -53,6 +57,7 @@ class TrackingNode(StageNode):
         self.declare_parameter('max_missed_frames', 10)
         self.declare_parameter('roi_x_m', [-100.0, 100.0])
         self.declare_parameter('roi_y_m', [-50.0, 50.0])
+        self.declare_parameter('carry_centres', False)
         self.declare_parameter('frame_id', 'road')
         self.declare_parameter('status_period_s', 1.0)
         self.declare_parameter('object_type_model', 'shipped')
@@ -62,7 +67,8 @@ class TrackingNode(StageNode):
                 min_hits=int(param('min_hits').value),
                 max_missed_frames=int(param('max_missed_frames').value),
                 roi_x_m=tuple(float(v) for v in param('roi_x_m').value),
-                roi_y_m=tuple(float(v) for v in param('roi_y_m').value))
+                roi_y_m=tuple(float(v) for v in param('roi_y_m').value),
+                carry_centres=bool(param('carry_centres').value))
             self._type_config = declare_config(self, ObjectTypeConfig(), 'object_type.')
             model = str(param('object_type_model').value)
             if model == 'shipped':
@@ -151,11 +157,20 @@ class TrackingNode(StageNode):
 
     def drain(self, executor: SingleThreadedExecutor) -> None:
         # Objects still in flight first, then every live vehicle: a stream that ends must
-        # not lose the vehicle in view.
+        # not lose the vehicle in view. A truck that stood at the station hands on 230 frames
+        # of 60 k points: their delivery is waited for as long as the supervisor's stop
+        # timeout leaves, and one not acknowledged is said.
+        started = time.monotonic()
         self.spin_for(executor, 0.5)
-        self._publish_vehicles(self._tracker.finish_all())
-        self._observations_pub.wait_for_all_acked(Duration(seconds=5))
-        self.get_logger().info(f'{self.vehicles} vehicles over {self.frames} frames')
+        last = self._tracker.finish_all()
+        self._publish_vehicles(last)
+        left = max(1.0, DRAIN_LIMIT_S - (time.monotonic() - started))
+        if last and not self._observations_pub.wait_for_all_acked(Duration(seconds=left)):
+            self.get_logger().warn(
+                f'the last {len(last)} vehicle(s) were not acknowledged by every subscriber '
+                f'within {time.monotonic() - started:.1f} s of the stop: they may be lost')
+        self.get_logger().info(f'{self.vehicles} vehicles over {self.frames} frames '
+                               f'(drained in {time.monotonic() - started:.1f} s)')
 
 
 NODE_CLASS = TrackingNode

@@ -438,15 +438,16 @@ def test_the_speed_at_the_pass_is_the_spot_speed_of_a_braking_truck_not_its_mean
 
 
 def test_a_truck_pulling_away_from_a_stop_past_the_views_edge_is_placed_by_its_rear() -> None:
-    # As at the inspection station: a 17 m truck stands across the sensors' view (x from -11
-    # to +11.3 m, shorter than the truck), then pulls away at 1 m/s^2; its front end is cut
-    # by the view's edge while its rear follows it out.
+    # As at the inspection station (config/station_tracking.yaml: centres carried on): a 17 m
+    # truck stands in the sensors' view (x from -11 to +11.3 m), then pulls away at 1 m/s^2;
+    # its front end is cut by the view's edge while its rear follows it out. One line through
+    # the whole frames' ends, the roadside's way, put it 16 m behind.
     t = np.arange(0.0, 40.0, 0.1)
     x = np.where(t < 10.0, 0.0, 0.5 * 1.0 * np.clip(t - 10.0, 0.0, None) ** 2) - 0.5
     trajectory = Trajectory(t, x)
     frames = synthetic_pass(trajectory, 22.0, length_m=17.0,
                             visible=lambda lo, hi: (max(lo, -11.0), min(hi, 11.3)))
-    (track,) = run(frames)[0]
+    (track,) = run(frames, TrackerConfig(carry_centres=True))[0]
     measured_s = (track.measured_ns - SIM_START_NS) * 1e-9
     error = track.centres_m[:, 0] - trajectory.x_at(measured_s)
     leaving = measured_s > 12.0
