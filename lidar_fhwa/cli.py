@@ -9,7 +9,7 @@ import random
 import shutil
 import subprocess
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, MutableMapping, Sequence
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Any
@@ -120,11 +120,10 @@ def _replay_environment(asked: int | None) -> Iterator[None]:
         with (nullcontext(check_domain(asked)) if asked is not None
               else own_domain(os.environ.get('ROS_DOMAIN_ID'))) as domain:
             os.environ['ROS_DOMAIN_ID'] = str(domain)
-            os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-            # As the tests run (test_environment): a station truck's last observation (230
-            # frames, 14 M points), unacknowledged 12 s into the tracker's drain on a loaded
-            # host, was lost with Fast DDS's shared memory and arrived over UDP.
-            os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+            # A station truck's last observation (230 frames, 14 M points), unacknowledged
+            # 12 s into the tracker's drain on a loaded host, was lost with Fast DDS's
+            # shared memory and arrived over UDP.
+            _local_dds(os.environ)
             say(f'replay graph on ROS domain {domain} '
                 f'({os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"].lower()} discovery): watch it '
                 f'with ROS_DOMAIN_ID={domain}')
@@ -538,16 +537,23 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _local_dds(env: MutableMapping[str, str]) -> None:
+    """DDS kept on this host and over UDP, unless ``env`` says otherwise.
+
+    Measured here: with Fast DDS's shared-memory transport, the demo graph run right after
+    the replay-graph tests lost its final VehicleObservations (0 of 2 reported); over UDPv4
+    alone it got both. Open: the shared-memory loss itself (see the issue 4 note).
+    """
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+
+
 def test_environment() -> dict[str, str]:
     """DDS kept on this host, and a domain of its own so parallel runs cannot hear each other."""
     env = dict(os.environ)
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     # Random, not from the pid: CI jobs side by side on one host have the same small pids.
     env.setdefault('ROS_DOMAIN_ID', str(1 + random.SystemRandom().randrange(100)))
-    # Measured here: with Fast DDS's shared-memory transport, the demo graph run right after
-    # the replay-graph tests lost its final VehicleObservations (0 of 2 reported); over UDPv4
-    # alone it got both. Open: the shared-memory loss itself (see the issue 4 note).
-    env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+    _local_dds(env)
     return env
 
 

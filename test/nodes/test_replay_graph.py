@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
 REAL = Path(__file__).resolve().parents[3] / 'shared' / 'data' / 'real'
 ROOT = Path(__file__).resolve().parents[2]
-SAMPLE = Path(__file__).resolve().parents[2] / 'bags' / 'sample_roadside'
+SAMPLE = ROOT / 'bags' / 'sample_roadside'
 VEHICLE_KEYS = {'id', 't_first', 't_last', 't_pass', 'direction', 'lateral_m', 'speed_mps',
                 'length_m', 'width_m', 'height_m', 'fhwa_class', 'class_scores', 'axle_count',
                 'axle_spacings_m', 'frames_used', 'reconstruction_rmse_m', 'carriage'}
