@@ -14,3 +14,5 @@
     # it whole, its centres carried on frame by frame, not by one line, which took the front
     # that the view's edge cut for its front (README, Inspection station).
     carry_centres: true
+    cloud_frames: 15                 # station_reconstruction.yaml's max_frames: a truck that
+                                     # stood 7.5 s was 230 frames, 14 M points

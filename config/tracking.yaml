@@ -7,6 +7,10 @@
     roi_y_m: [-50.0, 50.0]
     carry_centres: false             # beyond the whole-vehicle frames, one line places the
                                      # centres (the station carries them on frame by frame)
+    cloud_frames: 30                 # an observation carries the points of this many frames,
+                                     # spread over its dense ones (every box and centre
+                                     # still): reconstruction's max_frames, which registers
+                                     # no more. 0: every frame's
     frame_id: road
     status_period_s: 1.0
     # Object type of each finished track by PointNet (lidar_fhwa/core/object_type.py): a

@@ -93,3 +93,26 @@ class Detection:
     def point_count(self) -> int:
         """Number of points."""
         return int(self.points.shape[0])
+
+
+DENSE_FRAME_SHARE = 0.2
+"""A frame with fewer points than this share of a pass's densest is too sparse to register
+(reconstruction's default ``min_peak_share``)."""
+
+
+def spread_frames(point_counts: npt.ArrayLike, max_frames: int,
+                  min_points: float = 1) -> list[int]:
+    """Indices of the frames with at least ``min_points`` points, at most ``max_frames`` of
+    them, spread evenly over the pass by frame, oldest first.
+
+    Raises:
+        CoreError: If ``max_frames`` is below 1.
+
+    """
+    if max_frames < 1:
+        msg = f'max_frames must be at least 1, got {max_frames!r}'
+        raise CoreError(msg)
+    kept = np.flatnonzero(np.asarray(point_counts) >= min_points)
+    if len(kept) > max_frames:
+        kept = kept[np.linspace(0, len(kept) - 1, max_frames).round().astype(int)]
+    return kept.tolist()

@@ -22,6 +22,7 @@ from ..io.frame import Frame
 from .axles import AxleConfig, lower_envelope, wheel_valleys
 from .checks import check_ranges, is_whole
 from .errors import CoreError, ReconstructionError
+from .objects import DENSE_FRAME_SHARE, spread_frames
 from .registration import (
     RegistrationConfig,
     RegistrationResult,
@@ -102,7 +103,7 @@ class ReconstructionConfig:
 
     """
 
-    min_peak_share: float = 0.2
+    min_peak_share: float = DENSE_FRAME_SHARE
     min_frame_points: int = 10
     outlier_neighbours: int = 50
     outlier_std_ratio: float = 2.0
@@ -192,7 +193,8 @@ class VehicleModel:
         frame_stamps_ns: (F,) sensor time of each frame used, oldest first [ns].
         frame_poses: (F, 4, 4) per frame used: T_vehicle_road, mapping that frame's
             road-frame points into the vehicle frame.
-        frames_dropped: Frames of the pass left out (too few points, failed registration).
+        frames_dropped: Frames of the pass left out (too few points, none handed on by the
+            tracker, failed registration).
         edge_fitness: (F-1,) inlier fraction of each adjacent-frame registration, in order.
         edge_rmse: (F-1,) inlier RMSE of each adjacent-frame registration [m].
         length_m, width_m: Extent along vehicle x and y [m].
@@ -407,12 +409,8 @@ def _usable_frames(frames: Sequence[Frame], config: ReconstructionConfig) -> lis
     counts = np.array([np.isfinite(_xyz(f.points)).all(axis=1).sum() for f in frames], int)
     if not counts.size:
         return []
-    floor = max(config.min_frame_points, config.min_peak_share * counts.max())
-    kept = [k for k, n in enumerate(counts) if n >= floor]
-    if len(kept) > config.max_frames:
-        spread = np.linspace(0, len(kept) - 1, config.max_frames).round().astype(int)
-        kept = [kept[k] for k in spread]
-    return kept
+    return spread_frames(counts, config.max_frames,
+                         max(config.min_frame_points, config.min_peak_share * counts.max()))
 
 
 SMOOTHING_ITERATIONS = 8

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from enum import Enum, IntEnum
 
 import numpy as np
@@ -52,7 +52,7 @@ from filterpy.kalman import KalmanFilter  # type: ignore[import-untyped]
 from scipy.optimize import linear_sum_assignment
 
 from .errors import ConfigError, CoreError
-from .objects import Detection, OrientedBox
+from .objects import DENSE_FRAME_SHARE, Detection, OrientedBox, spread_frames
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -351,6 +351,30 @@ class VehicleTrack:
         if np.ptp(t[near]) <= 0:
             return self.speed_mps
         return float(abs(np.polyfit(t[near], self.centres_m[usable[near], 0], 1)[0]))
+
+    def with_clouds_thinned(self, max_frames: int) -> VehicleTrack:
+        """The same vehicle with the points of at most ``max_frames`` detections, spread
+        evenly over those dense enough to register (``DENSE_FRAME_SHARE`` of the densest);
+        the rest keep their stamp and box, with no points.
+
+        A truck that stood 7.5 s at the station was seen in 230 frames, where its
+        reconstruction registers 15: handed on whole, its observation held 14 M points
+        (about 300 MB), took 4.3 s to publish, and at the end of a stream outlasted 12 s of
+        waiting for its delivery. Its boxes, stamps and centres (the motion, the pass, the
+        report's dimensions) stay whole.
+
+        Raises:
+            CoreError: If ``max_frames`` is below 1.
+
+        """
+        counts = np.array([d.point_count for d in self.detections])
+        keep = set(spread_frames(counts, max_frames,
+                                 max(1.0, DENSE_FRAME_SHARE * counts.max(initial=0))))
+        if len(keep) == len(self.detections):
+            return self
+        return replace(self, detections=tuple(
+            d if k in keep else replace(d, points=d.points[:0])
+            for k, d in enumerate(self.detections)))
 
 
 @dataclass(frozen=True)

@@ -58,6 +58,7 @@ class TrackingNode(StageNode):
         self.declare_parameter('roi_x_m', [-100.0, 100.0])
         self.declare_parameter('roi_y_m', [-50.0, 50.0])
         self.declare_parameter('carry_centres', False)
+        self.declare_parameter('cloud_frames', 0)
         self.declare_parameter('frame_id', 'road')
         self.declare_parameter('status_period_s', 1.0)
         self.declare_parameter('object_type_model', 'shipped')
@@ -74,6 +75,10 @@ class TrackingNode(StageNode):
             if model == 'shipped':
                 model = str(shipped(SHIPPED_OBJECT_TYPE_MODEL))
             self._typer = ObjectTypeClassifier.load(model) if model else None
+            self._cloud_frames = int(param('cloud_frames').value)
+            if self._cloud_frames < 0:
+                msg = f'cloud_frames must be 0 (every frame) or more, got {self._cloud_frames}'
+                raise ValueError(msg)
         except (CoreError, ValueError, TypeError) as error:
             raise ParameterValueError(str(error)) from error
         self.non_vehicles: collections.Counter[str] = collections.Counter()
@@ -124,6 +129,8 @@ class TrackingNode(StageNode):
         for vehicle in vehicles:
             if self._typer is not None and not self._is_vehicle(vehicle):
                 continue
+            if self._cloud_frames:
+                vehicle = vehicle.with_clouds_thinned(self._cloud_frames)
             self._observations_pub.publish(observation_msg(vehicle, self._frame_id, self._types))
             self.vehicles += 1
 
@@ -157,9 +164,8 @@ class TrackingNode(StageNode):
 
     def drain(self, executor: SingleThreadedExecutor) -> None:
         # Objects still in flight first, then every live vehicle: a stream that ends must
-        # not lose the vehicle in view. A truck that stood at the station hands on 230 frames
-        # of 60 k points: their delivery is waited for as long as the supervisor's stop
-        # timeout leaves, and one not acknowledged is said.
+        # not lose the vehicle in view. Their delivery is waited for as long as the
+        # supervisor's stop timeout leaves, and one not acknowledged is said.
         started = time.monotonic()
         self.spin_for(executor, 0.5)
         last = self._tracker.finish_all()

@@ -9,7 +9,8 @@ builtin_interfaces/Time[] frame_stamps     # sensor time of each frame used, old
 geometry_msgs/Pose[] frame_poses  # per frame used: T_vehicle_road, the pose that maps that
                                   # frame's road-frame points into the vehicle frame
 uint32 frames_used                # frames registered into the model
-uint32 frames_dropped             # frames left out (too few points, failed registration)
+uint32 frames_dropped             # frames left out (too few points, none handed on by
+                                  # tracking, failed registration)
 float32 fitness                   # 0..1, mean over pose-graph edges of the inlier fraction
 float32 rmse                      # m, mean over pose-graph edges of the inlier RMSE
 float32[] edge_fitness            # 0..1, per pose-graph edge (adjacent frames, in order)

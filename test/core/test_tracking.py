@@ -426,6 +426,29 @@ def test_a_truck_that_stops_for_a_minute_stays_one_live_track_and_restarts() -> 
     assert track.centres_m[-1, 0] > 30.0
 
 
+def test_a_standing_trucks_observation_carries_the_points_of_spread_frames_and_every_box(
+        ) -> None:
+    trajectory = stop_and_go(stand_s=20.0)
+    (track,) = run(synthetic_pass(trajectory, float(trajectory.time_s[-1])))[0]
+    thinned = track.with_clouds_thinned(15)
+    counts = np.array([d.point_count for d in thinned.detections])
+    carried = np.flatnonzero(counts)
+    assert track.hits > 200 and len(carried) == 15
+    # Spread over the pass, first and last frame included, each carried whole.
+    assert carried[0] == 0 and carried[-1] == track.hits - 1
+    assert np.diff(carried).max() - np.diff(carried).min() <= 1
+    assert all(thinned.detections[k].points is track.detections[k].points for k in carried)
+    # What the report and the reconstruction's motion use is all still there.
+    assert [d.box for d in thinned.detections] == [d.box for d in track.detections]
+    assert [d.stamp_ns for d in thinned.detections] == [d.stamp_ns for d in track.detections]
+    assert np.array_equal(thinned.centres_m, track.centres_m)
+    assert thinned.pass_time_ns == track.pass_time_ns
+    assert thinned.speed_at_pass_mps() == track.speed_at_pass_mps()
+    assert track.with_clouds_thinned(track.hits) is track
+    with pytest.raises(CoreError, match='max_frames'):
+        track.with_clouds_thinned(0)
+
+
 def test_the_speed_at_the_pass_is_the_spot_speed_of_a_braking_truck_not_its_mean() -> None:
     # Braking from 10 m/s through x = 0 to stand at x = 5 m for 20 s, then away.
     trajectory = stop_and_go(stand_s=20.0)

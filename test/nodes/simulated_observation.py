@@ -44,9 +44,14 @@ def simulated_track(sim: SimulatedPass, track_id: int = 1) -> VehicleTrack:
         height_m=truth.height_m, age_frames=len(stamps), finish_reason=FinishReason.LEFT_ROI)
 
 
-def simulated_observation(sim: SimulatedPass, track_id: int = 1):  # noqa: ANN201 (rclpy msg)
-    """``sim`` as the VehicleObservation tracking would publish."""
+def simulated_observation(sim: SimulatedPass, track_id: int = 1,  # noqa: ANN201 (rclpy msg)
+                          cloud_frames: int = 0):
+    """``sim`` as the VehicleObservation tracking would publish (the points of at most
+    ``cloud_frames`` frames where it is set, as tracking's parameter of that name)."""
     from lidar_fhwa.io import rclpy_message_types
     from lidar_fhwa.nodes.convert import observation_msg
 
-    return observation_msg(simulated_track(sim, track_id), 'road', rclpy_message_types())
+    track = simulated_track(sim, track_id)
+    if cloud_frames:
+        track = track.with_clouds_thinned(cloud_frames)
+    return observation_msg(track, 'road', rclpy_message_types())

@@ -10,7 +10,7 @@ import pytest
 from simulated_observation import simulated, simulated_observation
 
 from lidar_fhwa.core.profile import LowerProfile
-from lidar_fhwa.core.reconstruction import VehicleModel, yaw_pose
+from lidar_fhwa.core.reconstruction import ReconstructionConfig, VehicleModel, reconstruct, yaw_pose
 from lidar_fhwa.io import PointCloudError, rclpy_message_types
 from lidar_fhwa.nodes.convert import (
     MessageError,
@@ -63,6 +63,20 @@ def test_an_observation_comes_back_as_the_pass_it_was_made_from(sedan) -> None:
     np.testing.assert_allclose(vehicle_pass.centres_m[:, 1], truth.lateral_m, atol=1e-6)
     steps = np.diff(vehicle_pass.centres_m[:, 0])
     assert np.all(steps * truth.direction > 0)
+
+
+def test_an_observation_with_the_points_of_the_registered_frames_only_builds_the_same_model(
+        sedan) -> None:
+    # Tracking's cloud_frames at the reconstruction's max_frames: the frames left empty are
+    # those it would not have registered, and its motion still comes from every centre.
+    config = ReconstructionConfig(max_frames=8)
+    whole = reconstruct(vehicle_pass_of(simulated_observation(sedan)), config)
+    thinned_msg = simulated_observation(sedan, cloud_frames=8)
+    thinned = reconstruct(vehicle_pass_of(thinned_msg), config)
+    assert sum(d.cloud.width > 0 for d in thinned_msg.detections) == 8
+    assert np.array_equal(thinned.frame_stamps_ns, whole.frame_stamps_ns)
+    assert np.array_equal(thinned.points, whole.points)
+    assert thinned.frames_dropped == whole.frames_dropped == len(thinned_msg.detections) - 8
 
 
 @pytest.mark.parametrize(('change', 'message'), [

@@ -65,8 +65,10 @@ def test_a_vehicle_becomes_a_model_and_bad_observations_are_counted_drops(
         built = spin_until(ros, lambda: models and clouds and values().get('models') == '1'
                            and values().get('observations_dropped') == '2', 60)
         assert node.poll() is None, 'reconstruction died'
-        # Still serving after the drops and the build: the next vehicle is built too.
-        pub.publish(simulated_observation(sedan, track_id=2))
+        # Still serving after the drops and the build: the next vehicle is built too, from
+        # the 8 frames whose points tracking handed on (its cloud_frames).
+        thinned = simulated_observation(sedan, track_id=2, cloud_frames=8)
+        pub.publish(thinned)
         assert spin_until(ros, lambda: len(models) == 2, 60)
     finally:
         os.killpg(node.pid, signal.SIGINT)
@@ -83,6 +85,11 @@ def test_a_vehicle_becomes_a_model_and_bad_observations_are_counted_drops(
     assert profile.shape == (200,) and profile.min() == -1.0 and profile.max() == 1.0, profile
     assert 199 * model.lower_profile_step == pytest.approx(model.length, abs=0.1)
     assert clouds[0].header.frame_id == 'road'
+    from_eight = models[1]
+    assert len(thinned.detections) > 20
+    assert from_eight.frames_used == 8, from_eight.frames_used
+    assert from_eight.frames_dropped == len(thinned.detections) - 8
+    assert abs(from_eight.length - sedan.truth.length_m) < 0.3, from_eight.length
     assert status[-1].message == '2 x malformed observation', status[-1]
     assert 'track 7: malformed observation: PointCloud2 data holds 100 bytes' in out
     assert 'track 8: malformed observation: observation of track 8 has no detection' in out

@@ -115,6 +115,16 @@ def test_without_the_network_the_cyclist_is_a_vehicle(ros, graph_env, frames) ->
     observations, (diag,), out = _run(ros, graph_env, frames, 'object_type_model:=""')
     assert sorted(round(o.velocity.x) for o in observations) == [-8, 5], out
     assert not any(k.startswith('non_vehicles') for k in diag)
+    # Every frame's box goes out, the points of at most 30 (tracking.yaml's cloud_frames).
+    (car,) = (o for o in observations if o.velocity.x < 0)
+    with_points = [d for d in car.detections if d.cloud.width * d.cloud.height > 0]
+    assert len(car.detections) > 30 and len(with_points) == 30, len(car.detections)
+    assert len(car.centres) == len(car.detections)
+
+
+def test_a_negative_cloud_frames_stops_the_node_clearly(graph_env) -> None:
+    node_helpers.assert_stops_with(start_node(graph_env, 'cloud_frames:=-1'),
+                                   'cloud_frames must be 0 (every frame) or more, got -1')
 
 
 def test_a_broken_model_file_stops_the_node_clearly(graph_env, tmp_path: Path) -> None:
