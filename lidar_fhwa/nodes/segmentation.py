@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import time
 import traceback
 from pathlib import Path
@@ -51,6 +52,13 @@ PENDING_FRAMES = 50
 
 TRACKER_WAIT_S = 4.0
 
+TRACKS_WAIT_S = 2.0
+"""Longest a frame waits for the tracks of the frame before it [s]; then it is segmented
+with the tracks at hand (a tracker that dropped that frame, or is restarting)."""
+
+WAITING_FRAMES = 10
+"""Frames held for tracks at most: beyond, the oldest goes on with the tracks at hand."""
+
 class SegmentationNode(StageNode):
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('segmentation', **node_kwargs)
@@ -89,6 +97,13 @@ class SegmentationNode(StageNode):
         self._types = rclpy_message_types()
         self._live_boxes: list = []
         self._pending: list[PointCloud2] = []
+        # The live tracks a frame is segmented with are those of the frame before it, as
+        # when the graph keeps up with a sensor: a replay running as fast as it can had the
+        # tracker frames behind, and a replay of one bag came out differently run to run.
+        self._waiting: collections.deque[tuple[float, PointCloud2]] = collections.deque()
+        self._sent_ns: int | None = None
+        self._tracks_ns: int | None = None
+        self.frames_without_last_tracks = 0
         self.drops = DropCounter()
         self.frames = 0
         self._stats: list[tuple[float, int, int]] = []
@@ -100,6 +115,7 @@ class SegmentationNode(StageNode):
         self.create_subscription(StreamStatus, STATUS_TOPIC, self._on_status, STATUS_QOS)
         self.create_subscription(TrackArray, TRACKS_TOPIC, self._on_tracks, 10)
         self.create_timer(float(param('status_period_s').value), self._publish_diagnostics)
+        self.create_timer(0.05, self._release_overdue)
         self.get_logger().info(
             f'{config.clustering.method}, {config.boxes.method} boxes, background '
             f'{background_path or "learned from this run"}'
@@ -115,6 +131,24 @@ class SegmentationNode(StageNode):
     def _on_tracks(self, msg: TrackArray) -> None:
         self._live_boxes = [box_of_track(t) for t in msg.tracks
                             if t.state in (TrackState.CONFIRMED, TrackState.LOST)]
+        self._tracks_ns = stamp_ns_of(msg.header.stamp)
+        self._release()
+
+    def _release(self) -> None:
+        """Segment the frames waiting whose tracks are in: the first frames go on before
+        any tracker is heard, then each once the tracks of the frame sent before it are."""
+        while self._waiting and (
+                self._tracks_ns is None or self._sent_ns is None
+                or self._tracks_ns >= self._sent_ns or len(self._waiting) > WAITING_FRAMES):
+            self._segment(self._waiting.popleft()[1])
+
+    def _release_overdue(self) -> None:
+        if self._waiting and time.monotonic() - self._waiting[0][0] > TRACKS_WAIT_S:
+            self.frames_without_last_tracks += 1
+            self.get_logger().warn('a frame segmented without the tracks of the frame before '
+                                   f'it ({TRACKS_WAIT_S} s waited)', throttle_duration_sec=5.0)
+            self._segment(self._waiting.popleft()[1])
+            self._release()
 
     def _wait_for_tracker(self) -> None:
         """Before the first frame's objects: give DDS a moment to match the tracker.
@@ -138,6 +172,10 @@ class SegmentationNode(StageNode):
                 return
             self._pending.append(msg)
             return
+        self._waiting.append((time.monotonic(), msg))
+        self._release()
+
+    def _segment(self, msg: PointCloud2) -> None:
         self._wait_for_tracker()
         started = time.perf_counter()
         stamp_ns = stamp_ns_of(msg.header.stamp)
@@ -167,6 +205,7 @@ class SegmentationNode(StageNode):
                            for i, d in enumerate(result.detections)]
         # One array per frame, empty or not: the tracker counts frames by them.
         self._objects_pub.publish(out)
+        self._sent_ns = stamp_ns
         self._ack(msg.header)
         self.frames += 1
         self._stats.append((time.perf_counter() - started,
@@ -182,6 +221,7 @@ class SegmentationNode(StageNode):
     def _publish_diagnostics(self) -> None:
         stats, self._stats = self._stats, []
         values = {'frames': self.frames, 'frames_dropped': self.drops.total,
+                  'frames_without_last_tracks': self.frames_without_last_tracks,
                   'frames_in_period': len(stats),
                   'latency_ms_median': 1e3 * float(np.median([s[0] for s in stats]))
                   if stats else 0.0,
@@ -197,6 +237,13 @@ class SegmentationNode(StageNode):
 
     def drain(self, executor: SingleThreadedExecutor) -> None:
         self.spin_for(executor, 0.5)
+        deadline = time.monotonic() + TRACKS_WAIT_S * (len(self._waiting) + 1)
+        while self._waiting and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        if self._waiting:  # never lost: segmented with the tracks at hand
+            while self._waiting:
+                self._segment(self._waiting.popleft()[1])
+            self.spin_for(executor, 0.5)
         if self._save_path:
             Path(self._save_path).parent.mkdir(parents=True, exist_ok=True)
             self._segmenter.background(0)  # a run that saw no frame saves an empty model
