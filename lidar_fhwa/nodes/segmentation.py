@@ -137,18 +137,25 @@ class SegmentationNode(StageNode):
     def _release(self) -> None:
         """Segment the frames waiting whose tracks are in: the first frames go on before
         any tracker is heard, then each once the tracks of the frame sent before it are."""
-        while self._waiting and (
-                self._tracks_ns is None or self._sent_ns is None
-                or self._tracks_ns >= self._sent_ns or len(self._waiting) > WAITING_FRAMES):
-            self._segment(self._waiting.popleft()[1])
+        while self._waiting:
+            tracked = (self._tracks_ns is None or self._sent_ns is None
+                       or self._tracks_ns >= self._sent_ns)
+            if not tracked and len(self._waiting) <= WAITING_FRAMES:
+                return
+            self._segment_next(tracked=tracked)
 
     def _release_overdue(self) -> None:
         if self._waiting and time.monotonic() - self._waiting[0][0] > TRACKS_WAIT_S:
+            self._segment_next(tracked=False)
+            self._release()
+
+    def _segment_next(self, *, tracked: bool) -> None:
+        if not tracked:
             self.frames_without_last_tracks += 1
             self.get_logger().warn('a frame segmented without the tracks of the frame before '
-                                   f'it ({TRACKS_WAIT_S} s waited)', throttle_duration_sec=5.0)
-            self._segment(self._waiting.popleft()[1])
-            self._release()
+                                   f'it (waited {TRACKS_WAIT_S} s or behind {WAITING_FRAMES} '
+                                   'frames)', throttle_duration_sec=5.0)
+        self._segment(self._waiting.popleft()[1])
 
     def _wait_for_tracker(self) -> None:
         """Before the first frame's objects: give DDS a moment to match the tracker.
@@ -242,7 +249,7 @@ class SegmentationNode(StageNode):
             executor.spin_once(timeout_sec=0.05)
         if self._waiting:  # never lost: segmented with the tracks at hand
             while self._waiting:
-                self._segment(self._waiting.popleft()[1])
+                self._segment_next(tracked=False)
             self.spin_for(executor, 0.5)
         if self._save_path:
             Path(self._save_path).parent.mkdir(parents=True, exist_ok=True)
