@@ -7,6 +7,10 @@
   ros__parameters:
     frame_id: station
     roi_y_m: [-4.0, 4.0]             # the lane and its kerbs: not the booth or the far wall
+    # The lower sensor beside the lane (station_ingest.yaml's extrinsics), not the origin at
+    # the lane's centre: from there both sides of a truck looked near, and a box truck took
+    # clutter on the far kerb 3.5 m ahead of it for a piece of it (README, Inspection station).
+    sensor_xy_m: [0.0, -3.0]
     # The object-type network learnt roadside VLP-32C views; an inspection lane carries
     # trucks only, so every track goes on.
     object_type_model: ""

@@ -5,6 +5,7 @@
     max_missed_frames: 10            # frames a confirmed track coasts in plain view
     roi_x_m: [-100.0, 100.0]         # region of interest, road frame; tracks leaving it finish
     roi_y_m: [-50.0, 50.0]
+    sensor_xy_m: [0.0, 0.0]          # where the sensor stands (its shadows, the side it sees)
     carry_centres: false             # beyond the whole-vehicle frames, one line places the
                                      # centres (the station carries them on frame by frame)
     cloud_frames: 30                 # an observation carries the points of this many frames,

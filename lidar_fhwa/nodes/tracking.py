@@ -57,6 +57,7 @@ class TrackingNode(StageNode):
         self.declare_parameter('max_missed_frames', 10)
         self.declare_parameter('roi_x_m', [-100.0, 100.0])
         self.declare_parameter('roi_y_m', [-50.0, 50.0])
+        self.declare_parameter('sensor_xy_m', [0.0, 0.0])
         self.declare_parameter('carry_centres', False)
         self.declare_parameter('cloud_frames', 0)
         self.declare_parameter('frame_id', 'road')
@@ -69,6 +70,7 @@ class TrackingNode(StageNode):
                 max_missed_frames=int(param('max_missed_frames').value),
                 roi_x_m=tuple(float(v) for v in param('roi_x_m').value),
                 roi_y_m=tuple(float(v) for v in param('roi_y_m').value),
+                sensor_xy_m=tuple(float(v) for v in param('sensor_xy_m').value),
                 carry_centres=bool(param('carry_centres').value))
             self._type_config = declare_config(self, ObjectTypeConfig(), 'object_type.')
             model = str(param('object_type_model').value)

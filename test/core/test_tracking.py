@@ -11,10 +11,12 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 import pytest
+import yaml
 
 from lidar_fhwa.core.errors import ConfigError, CoreError
 from lidar_fhwa.core.objects import Detection, OrientedBox
@@ -37,6 +39,8 @@ from lidar_fhwa.sim.simulate import SIM_START_NS, ScenarioRun
 from lidar_fhwa.sim.vehicles import Trajectory, Vehicle
 
 PERIOD_S = 0.1
+ROOT = Path(__file__).resolve().parents[2]
+FIXTURES = ROOT / 'test' / 'fixtures'
 MIN_POINTS = 10
 """A vehicle with fewer returns in a frame is not detected in it."""
 
@@ -476,6 +480,29 @@ def test_a_truck_pulling_away_from_a_stop_past_the_views_edge_is_placed_by_its_r
     leaving = measured_s > 12.0
     assert leaving.sum() > 30
     assert np.abs(error[leaving]).max() < 0.3
+
+
+def test_a_box_truck_keeps_its_length_past_clutter_on_the_far_kerb_at_the_station() -> None:
+    # The station's sensors stand beside the lane (y = -3 m), its origin on the lane's centre
+    # line. With the sensor placed at the origin, inside the truck's box, both sides of the
+    # truck looked near and the clutter on the far kerb, 3.5 m ahead of it, joined it as a
+    # piece: the 8.81 m box truck grew to 17.1 m, its pass 1.5 s early, and its last
+    # frames became a vehicle of their own.
+    fixture = np.load(FIXTURES / 'station_kerb_clutter_objects.npz')
+    starts = np.concatenate([[0], np.cumsum(fixture['counts'])])
+    frames = [Frame(int(stamp), {}) for stamp in fixture['stamps_ns']]
+    for row, (k, box) in enumerate(zip(fixture['frame_of'], fixture['boxes'], strict=True)):
+        frames[k].detections[row] = Detection(
+            frames[k].stamp_ns, OrientedBox(*(float(v) for v in box)),
+            fixture['points'][starts[row]:starts[row + 1]])
+    station = yaml.safe_load((ROOT / 'config' / 'station_tracking.yaml').read_text())
+    settings = station['/**']['ros__parameters']
+    config = TrackerConfig(roi_y_m=tuple(settings['roi_y_m']),
+                           sensor_xy_m=tuple(settings['sensor_xy_m']),
+                           carry_centres=settings['carry_centres'])
+    (truck,) = run(frames, config)[0]
+    assert truck.length_m == pytest.approx(9.5, abs=0.3)  # 8.81 m, its mirrors and noise
+    assert truck.pass_time_ns * 1e-9 == pytest.approx(1780315217.73, abs=0.1)  # truth
 
 
 def test_the_far_end_of_a_long_vehicle_coming_into_view_does_not_slow_its_track() -> None:
