@@ -14,9 +14,10 @@ it from the station's two Livox HAPs. The steps follow the inspection paper:
 7. tie bars by a two-stage Gaussian mixture (EM);
 8. quality: Hausdorff distance and mean absolute error against the fitted carriage model.
 
-Only scikit-learn's EM and scipy's k-d tree come from libraries: Open3D has no
-moving-least-squares smoothing, no RANSAC over chosen key points and no ICP with per-surface
-weights, so those are written here (each small).
+Only scipy's k-d tree comes from a library, and the EM is scikit-learn's, replayed on plain
+numpy for speed (`lidar_fhwa.core.mixture`): Open3D has no moving-least-squares smoothing,
+no RANSAC over chosen key points and no ICP with per-surface weights, so those are written
+here (each small).
 """
 
 from __future__ import annotations
@@ -28,10 +29,10 @@ import numpy as np
 import numpy.typing as npt
 from scipy import sparse
 from scipy.spatial import cKDTree
-from sklearn.mixture import GaussianMixture
 
 from .checks import check_ranges, is_whole
 from .errors import InspectionError
+from .mixture import Mixture1D, fit_mixture_1d
 
 FloatArray = npt.NDArray[np.float64]
 IndexArray = npt.NDArray[np.intp]
@@ -915,13 +916,6 @@ def _area_m2(xyz: FloatArray, cell_m: float = 0.1) -> float:
 
 # --- 7. Tie bars --------------------------------------------------------------------------
 
-def _mixture(components: int, seed: int) -> GaussianMixture:
-    # k-means++ seeds without k-means iterations: those took a fifth of a call's time here.
-    # One-dimensional data: a diagonal covariance is the full one, and cheaper to fit.
-    return GaussianMixture(components, covariance_type='diag', init_params='k-means++',
-                           random_state=seed)
-
-
 def find_tie_bars(local: FloatArray, normals: FloatArray, box: _Box, config: InspectionConfig,
                   ) -> tuple[float, ...]:
     """Tie bars across the top of an open carriage: x from the rear edge, sorted [m].
@@ -950,34 +944,34 @@ def find_tie_bars(local: FloatArray, normals: FloatArray, box: _Box, config: Ins
     candidates, candidate_normals = (np.compress(inside, a, axis=0) for a in (local, normals))
     if len(candidates) < 30:
         return ()
-    rng = np.random.RandomState(config.seed)  # scikit-learn's random_state
+    rng = np.random.RandomState(config.seed)  # the samples the mixtures were tuned on
     sample = candidates[rng.choice(len(candidates), min(len(candidates), 4000), replace=False)]
-    stage1 = _mixture(2, config.seed).fit(sample[:, 2:3])
-    means = stage1.means_[:, 0]
-    layer = int(np.argmin(np.abs(means - (box.top - config.tie_bar_depth_m / 4))))
-    labels = stage1.predict(candidates[:, 2:3])
+    stage1 = fit_mixture_1d(sample[:, 2], 2, config.seed)
+    layer = int(np.argmin(np.abs(stage1.means - (box.top - config.tie_bar_depth_m / 4))))
+    labels = stage1.predict(candidates[:, 2])
     in_layer = (labels == layer) & (candidates[:, 2] > box.top - config.tie_bar_depth_m)
     bar_layer, layer_normals = candidates[in_layer], candidate_normals[in_layer]
     if len(bar_layer) < 20:
         return ()
     sample = bar_layer[rng.choice(len(bar_layer), min(len(bar_layer), 1000), replace=False)]
-    best, best_bic = None, math.inf
+    best: Mixture1D | None = None
+    best_bic = math.inf
     for k in range(1, min(config.tie_bar_max_components, len(sample) // 10) + 1):
-        model = _mixture(k, config.seed).fit(sample[:, :1])
-        bic = model.bic(sample[:, :1])
+        model = fit_mixture_1d(sample[:, 0], k, config.seed)
+        bic = model.bic(sample[:, 0])
         if bic < best_bic:
             best, best_bic = model, bic
     if best is None:
         return ()
-    labels = best.predict(bar_layer[:, :1])
-    faces = {c for c in range(best.n_components) if np.count_nonzero(labels == c) >= 10
+    labels = best.predict(bar_layer[:, 0])
+    faces = {c for c in range(len(best.means)) if np.count_nonzero(labels == c) >= 10
              and normal_alignment(layer_normals[labels == c]) >= config.tie_bar_max_alignment}
     # A bar's front and back faces may come out as two components: components closer than
     # tie_bar_merge_m are judged together.
-    order = [c for c in np.argsort(best.means_[:, 0]) if c not in faces]
+    order = [c for c in np.argsort(best.means) if c not in faces]
     groups: list[list[int]] = []
     for c in order:
-        if groups and best.means_[c, 0] - best.means_[groups[-1][-1], 0] < config.tie_bar_merge_m:
+        if groups and best.means[c] - best.means[groups[-1][-1]] < config.tie_bar_merge_m:
             groups[-1].append(int(c))
         else:
             groups.append([int(c)])
@@ -1012,9 +1006,9 @@ def _bar_within(members: FloatArray, normals: FloatArray, half: float,
     if not spans or splits == 0 or len(members) < 40:
         return None
     axis = 0 if shallow else 2
-    split = _mixture(2, config.seed).fit(members[:, axis:axis + 1])
-    part_of = split.predict(members[:, axis:axis + 1])
-    for part in ((0, 1) if axis == 0 else (int(np.argmax(split.means_[:, 0])),)):
+    split = fit_mixture_1d(members[:, axis], 2, config.seed)
+    part_of = split.predict(members[:, axis])
+    for part in ((0, 1) if axis == 0 else (int(np.argmax(split.means)),)):
         mine = part_of == part
         if np.count_nonzero(mine) >= 10:
             bar = _bar_within(members[mine], normals[mine], half, config, splits - 1)
