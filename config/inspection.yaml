@@ -49,3 +49,4 @@
     limit_profiles: [us_federal, california]
     sensor_y_m: 0.0                  # road y of the sensors: 0 at a roadside pole, -3.5 at the station
     alarm_margin_m: 0.05             # an alarm when measured - margin > limit
+    pictures_dir: ""                 # "" = none; else each carriage drawn there, track_<id>.png

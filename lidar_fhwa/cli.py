@@ -137,10 +137,13 @@ def replay(source: str, *, report: Path, topic: str | None, rate: float, in_proc
            reconstruction_workers: int = 1, domain: int | None = None) -> int:
     records = report.with_suffix('.records.jsonl')
     records.unlink(missing_ok=True)
-    # The recorder's model files of an earlier run would pass for this run's.
-    shutil.rmtree(report.with_suffix('.models'), ignore_errors=True)
+    # The recorder's model files and the carriage pictures of an earlier run would pass for
+    # this run's.
+    pictures = report.with_suffix('.carriages')
+    for folder in (report.with_suffix('.models'), pictures):
+        shutil.rmtree(folder, ignore_errors=True)
     if station:
-        sources = station_sources(source)
+        sources = [*station_sources(source), f'inspection.pictures_dir={pictures.resolve()}']
     else:
         sources = [f'ingest.sources=["{recorded_source(source, topic)}"]']
     script, overrides = _graph('station_replay' if station else 'replay', [
@@ -158,6 +161,8 @@ def replay(source: str, *, report: Path, topic: str | None, rate: float, in_proc
     say(format_vehicle_table(report_data))
     if carriages := format_carriage_table(report_data):
         say(carriages)
+    if drawn := sorted(pictures.glob('track_*.png')):
+        say(f'carriage pictures: {pictures} ({len(drawn)})')
     say(f'report: {report}')
     return code if report_data['frames'] else 1
 

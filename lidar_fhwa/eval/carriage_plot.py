@@ -10,12 +10,14 @@ flagged for review.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from ..core.inspection import CarriageMeasurement
+from ..core.size_limits import OversizeAlarm
 
 DRAWN_POINTS = 60_000
 """At most this many points are drawn (evenly thinned): a 1 M point model draws slowly and
@@ -28,6 +30,13 @@ def carriage_frame_points(points: npt.ArrayLike,
     xyz = np.asarray(points, dtype=np.float64)
     T = np.linalg.inv(measurement.T_vehicle_carriage)
     return xyz @ T[:3, :3].T + T[:3, 3]
+
+
+def carriage_title(track_id: int, alarms: Sequence[OversizeAlarm]) -> str:
+    """A picture's first line: the vehicle's track and the limits it is over."""
+    over = '; '.join(f'OVERSIZE {a.dimension.removesuffix("_m")} {a.measured:.2f} m > '
+                     f'{a.limit:.2f} m ({a.profile}, margin {a.margin:.2f} m)' for a in alarms)
+    return f'track {track_id}: {over or "within every limit checked"}'
 
 
 def _caption(m: CarriageMeasurement) -> str:
@@ -54,8 +63,21 @@ def plot_carriage(points: npt.ArrayLike, measurement: CarriageMeasurement, out: 
     near = (local[:, 0] > -1.0) & (local[:, 0] < m.length_m + 1.0)
     local = local[near][::max(1, int(near.sum()) // DRAWN_POINTS)]
     half = m.width_m / 2 if np.isfinite(m.width_m) else 1.3
-    fig, axes = plt.subplots(2, 1, figsize=(14, 7), sharex=True, layout='constrained')
+    # Both views to one scale, one above the other: each panel as tall as its view needs,
+    # so that a bar or an edge lies at the same x in both.
+    along = (-1.0, m.length_m + 1.0)
+    heights = (min(0.0, np.nan_to_num(m.floor_height_m)) - 0.3,
+               np.nanmax([m.height_m, m.overall_height_m, 1.0]) + 0.4)
+    across = (-half - 0.5, half + 0.5)
+    scale = 12.5 / (along[1] - along[0])  # inches a metre
+    fig, axes = plt.subplots(
+        2, 1, sharex=True, layout='constrained',
+        figsize=(14, 2.2 + scale * (heights[1] - heights[0] + across[1] - across[0])),
+        gridspec_kw={'height_ratios': [heights[1] - heights[0], across[1] - across[0]]})
     side, top = axes
+    side.set_xlim(*along)
+    side.set_ylim(*heights)
+    top.set_ylim(*across)
     side.scatter(local[:, 0], local[:, 2], s=0.3, c='0.55', linewidths=0)
     side.plot([0, m.length_m, m.length_m, 0, 0],
               [m.floor_height_m, m.floor_height_m, m.height_m, m.height_m, m.floor_height_m],
@@ -83,6 +105,7 @@ def plot_carriage(points: npt.ArrayLike, measurement: CarriageMeasurement, out: 
     top.annotate(f'W {m.width_m:.3f} m', (m.length_m, 0.0), xytext=(6, 0),
                  textcoords='offset points', fontsize=9)
     side.set_ylabel('z [m]')
+    side.tick_params(labelbottom=True)
     top.set_ylabel('y [m] (left up)')
     top.set_xlabel('carriage x from the rear edge [m]')
     for ax, name in ((side, 'side'), (top, 'top')):

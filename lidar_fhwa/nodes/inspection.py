@@ -6,7 +6,9 @@ dimension is checked against the limit profiles named in ``limit_profiles``
 (``size_limits_file``, default ``config/size_limits.yaml``). A model without a carriage (a
 car, a bare tractor) is counted, not published. ``sensor_y_m`` says where the sensors stand
 across the road (0 for a roadside pole: the road frame's origin is below it; -3.5 at the
-station): the side of the vehicle they see follows from it.
+station): the side of the vehicle they see follows from it. With ``pictures_dir`` set, each
+measured carriage is also drawn there (``track_<id>.png``: `lidar_fhwa.eval.carriage_plot`);
+a picture that cannot be written is counted and said, the carriage still published.
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ import time
 import traceback
 from pathlib import Path
 
+import numpy as np
+import numpy.typing as npt
 from diagnostic_msgs.msg import DiagnosticArray
 from lidar_fhwa_msgs.msg import CarriageInspection, VehicleModel
 from rclpy.duration import Duration
@@ -25,8 +29,19 @@ from visualization_msgs.msg import MarkerArray
 from lidar_fhwa.core.axles import near_side
 from lidar_fhwa.core.errors import CoreError, InspectionError
 from lidar_fhwa.core.ingest import DropCounter
-from lidar_fhwa.core.inspection import InspectionConfig, inspect_carriage, point_at_pass_time
-from lidar_fhwa.core.size_limits import load_limit_profiles, oversize_alarms, select_profiles
+from lidar_fhwa.core.inspection import (
+    CarriageMeasurement,
+    InspectionConfig,
+    inspect_carriage,
+    point_at_pass_time,
+)
+from lidar_fhwa.core.size_limits import (
+    OversizeAlarm,
+    load_limit_profiles,
+    oversize_alarms,
+    select_profiles,
+)
+from lidar_fhwa.eval.carriage_plot import carriage_title, plot_carriage
 from lidar_fhwa.io import IngestError
 from lidar_fhwa.nodes.base import (
     CARRIAGE_TOPIC,
@@ -58,6 +73,7 @@ class InspectionNode(StageNode):
         self.declare_parameter('sensor_y_m', 0.0)
         self.declare_parameter('frame_id', 'station')
         self.declare_parameter('status_period_s', 1.0)
+        self.declare_parameter('pictures_dir', '')
         param = self.get_parameter
         try:
             self._config = declare_config(self, InspectionConfig())
@@ -71,12 +87,16 @@ class InspectionNode(StageNode):
             raise ParameterValueError(str(error)) from error
         self._sensor_y_m = float(param('sensor_y_m').value)
         self._frame_id = str(param('frame_id').value)
+        pictures = str(param('pictures_dir').value)
+        self._pictures_dir = Path(pictures) if pictures else None
         self._drain_s = self.declare_drain_s()
         self.drops = DropCounter()
         self.models = 0
         self.inspected = 0
         self.no_carriage = 0
         self.needs_review = 0
+        self.pictures = 0
+        self.pictures_failed = 0
         self.alarms: collections.Counter[str] = collections.Counter()
         self._inspect_s_max = 0.0
         self._carriage_pub = self.create_publisher(CarriageInspection, CARRIAGE_TOPIC,
@@ -133,16 +153,33 @@ class InspectionNode(StageNode):
             f' x {measurement.height_m:.2f} m, floor {measurement.floor_height_m:.2f} m, '
             f'{len(measurement.tie_bars_x_m)} tie bars, Hausdorff {measurement.hausdorff_m:.2f}'
             f' m{review}; oversize: {over}')
+        if self._pictures_dir is not None:
+            self._draw(self._pictures_dir / f'track_{track_id}.png', track_id, model.points,
+                       measurement, alarms)
+
+    def _draw(self, path: Path, track_id: int, points: npt.NDArray[np.float64],
+              measurement: CarriageMeasurement, alarms: list[OversizeAlarm]) -> None:
+        try:
+            plot_carriage(points, measurement, path, title=carriage_title(track_id, alarms))
+        except OSError as error:
+            self.pictures_failed += 1
+            self.get_logger().warn(f'track {track_id}: picture not written: {error}')
+            return
+        self.pictures += 1
 
     def _publish_diagnostics(self) -> None:
         values = {'models': self.models, 'inspected': self.inspected,
                   'no_carriage': self.no_carriage, 'needs_review': self.needs_review,
                   'models_dropped': self.drops.total,
                   'inspect_ms_max': 1e3 * self._inspect_s_max,
+                  'pictures': self.pictures, 'pictures_failed': self.pictures_failed,
                   **{f'oversize_{d}': n for d, n in sorted(self.alarms.items())}}
+        problems = self.drops.lines()
+        if self.pictures_failed:
+            problems.append(f'{self.pictures_failed} x picture not written')
         self._diag_pub.publish(diagnostics_msg(
             self.get_clock().now().to_msg(), 'lidar_fhwa/inspection', values,
-            warn=bool(self.drops.total), message='; '.join(self.drops.lines())))
+            warn=bool(problems), message='; '.join(problems)))
 
     def drain(self, executor: SingleThreadedExecutor) -> None:
         # Reconstruction has sent its last models before this node is stopped: take those
@@ -150,8 +187,12 @@ class InspectionNode(StageNode):
         self.spin_until_quiet(executor, self._drain_s, lambda: self.models)
         self._carriage_pub.wait_for_all_acked(Duration(seconds=5))
         self._publish_diagnostics()
+        drawn = (f'; {self.pictures} pictures in {self._pictures_dir}'
+                 f'{f", {self.pictures_failed} not written" if self.pictures_failed else ""}'
+                 if self._pictures_dir is not None else '')
         self.get_logger().info(f'{self.inspected} carriages of {self.models} models '
-                               f'({self.no_carriage} without one, {self.drops.total} dropped)')
+                               f'({self.no_carriage} without one, {self.drops.total} dropped)'
+                               f'{drawn}')
 
 
 NODE_CLASS = InspectionNode

@@ -1,7 +1,8 @@
 """The inspection node over DDS: a 2.7 m wide open carriage reconstructed from a simulated
-station pass comes out measured, with its tie bars, its rear corner in the station frame and
-a width alarm against the US federal limit; a car has no carriage (counted), a malformed
-model is a counted drop, and bad settings stop the node clearly."""
+station pass comes out measured, with its tie bars, its rear corner in the station frame, a
+width alarm against the US federal limit and its picture; a car has no carriage (counted),
+a malformed model is a counted drop, a picture that cannot be written is counted and said,
+and bad settings stop the node clearly."""
 
 from __future__ import annotations
 
@@ -50,8 +51,8 @@ def wide_truck():  # noqa: ANN201
     return _model_msg(reconstruct_inspection_pass(inspection), 4), inspection
 
 
-def test_a_wide_carriage_is_measured_and_raises_a_width_alarm(ros, graph_env,
-                                                              wide_truck) -> None:
+def test_a_wide_carriage_is_measured_and_raises_a_width_alarm(ros, graph_env, wide_truck,
+                                                              tmp_path: Path) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
     from lidar_fhwa_msgs.msg import CarriageInspection, VehicleModel
     from visualization_msgs.msg import MarkerArray
@@ -74,14 +75,15 @@ def test_a_wide_carriage_is_measured_and_raises_a_width_alarm(ros, graph_env,
     ros.create_subscription(DiagnosticArray, '/diagnostics', lambda msg: status.extend(
         s for s in msg.status if s.name == 'lidar_fhwa/inspection'), 10)
     pub = ros.create_publisher(VehicleModel, MODELS_TOPIC, VEHICLE_QOS)
+    pictures = tmp_path / 'carriages'
     node = start_node(graph_env, 'status_period_s:=0.2', 'frame_id:=station',
-                      'sensor_y_m:=-3.5')
+                      'sensor_y_m:=-3.5', f'pictures_dir:={pictures}')
     try:
         assert spin_until(ros, lambda: pub.get_subscription_count() > 0, 30), 'no subscriber'
         for msg in (broken, car, good):
             pub.publish(msg)
         spin_until(ros, lambda: carriages and markers and status and any(
-            v.key == 'models' and v.value == '3' for v in status[-1].values), 60)
+            v.key == 'pictures' and v.value == '1' for v in status[-1].values), 60)
         assert node.poll() is None, 'inspection died'
     finally:
         os.killpg(node.pid, signal.SIGINT)
@@ -104,14 +106,19 @@ def test_a_wide_carriage_is_measured_and_raises_a_width_alarm(ros, graph_env,
     assert (values['inspected'], values['no_carriage'], values['models_dropped']) == (
         '1', '1', '1'), values
     assert values['oversize_width'] == '1'  # over two profiles' limits: one vehicle
+    # The picture of the one carriage, with its alarm written on it.
+    assert [p.name for p in pictures.iterdir()] == ['track_4.png']
+    assert (pictures / 'track_4.png').read_bytes()[:4] == b'\x89PNG'
+    assert values['pictures_failed'] == '0' and values['models'] == '3', values
     assert 'track 5: no carriage measured' in out and 'track 6: malformed model' in out
     assert node.returncode == 0, out
 
 
-def test_a_roadside_model_gives_what_one_side_shows(ros, graph_env) -> None:
+def test_a_roadside_model_gives_what_one_side_shows(ros, graph_env, tmp_path: Path) -> None:
     """A tractor and 53 ft van past a roadside VLP-32C: the length of its van, its width
     from the rear face (the far side is never seen), the carriage flagged for review, and no
-    length alarm (53 ft is legal)."""
+    length alarm (53 ft is legal). Its picture cannot be written (the folder would lie
+    inside a file): said, and the carriage published all the same."""
     from lidar_fhwa_msgs.msg import CarriageInspection, VehicleModel
 
     from lidar_fhwa.core.reconstruction import reconstruct
@@ -124,7 +131,9 @@ def test_a_roadside_model_gives_what_one_side_shows(ros, graph_env) -> None:
     carriages: list = []
     ros.create_subscription(CarriageInspection, CARRIAGE_TOPIC, carriages.append, VEHICLE_QOS)
     pub = ros.create_publisher(VehicleModel, MODELS_TOPIC, VEHICLE_QOS)
-    node = start_node(graph_env)
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('')
+    node = start_node(graph_env, f'pictures_dir:={blocker / "carriages"}')
     try:
         assert spin_until(ros, lambda: pub.get_subscription_count() > 0, 30), 'no subscriber'
         pub.publish(_model_msg(reconstruct(_vehicle_pass(sim)), 8))
@@ -137,6 +146,8 @@ def test_a_roadside_model_gives_what_one_side_shows(ros, graph_env) -> None:
     assert result.width == pytest.approx(truth.width_m, abs=0.05), out
     assert result.needs_review, out
     assert list(result.oversize) == [], out
+    assert 'track 8: picture not written' in out and '0 pictures in' in out, out
+    assert node.returncode == 0, out
 
 
 def _vehicle_pass(sim):  # noqa: ANN001, ANN202

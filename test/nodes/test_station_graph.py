@@ -1,6 +1,7 @@
 """The inspection station end to end: a simulated two-Livox bag with one open-top trailer
 replayed with `replay --station`; the sensors' poses come from the bag's /tf_static, the
-carriage is measured and lands in the report and the printed table."""
+carriage is measured and lands in the report, the printed table and a picture beside the
+report."""
 
 from __future__ import annotations
 
@@ -72,6 +73,10 @@ def test_replay_station_measures_the_carriage_from_the_bags_tf_static(
     if carriage['width_m']['n'] == 0 or carriage['width_m']['max_abs'] > 0.1:
         assert measured['needs_review'], (measured, carriage)
     assert measured['oversize'] == []  # 2.6 m wide, 13 m long: within the limits
+    pictures = tmp_path / 'station.carriages'
+    assert [p.name for p in pictures.iterdir()] == [f'track_{vehicle["id"]}.png']
+    assert (pictures / f'track_{vehicle["id"]}.png').read_bytes()[:4] == b'\x89PNG'
+    assert f'carriage pictures: {pictures} (1)' in done.stdout
     # One background model per sensor, each learnt on its own scan surface.
     upper, lower = BackgroundModel.load_site(background)
     assert (background.parent / 'station_background.sensor1.npz').exists()
