@@ -162,10 +162,14 @@ class InspectionNode(StageNode):
         try:
             plot_carriage(points, measurement, path, title=carriage_title(track_id, alarms))
         except OSError as error:
-            self.pictures_failed += 1
-            self.get_logger().warn(f'track {track_id}: picture not written: {error}')
+            reason = str(error)
+        except Exception:  # noqa: BLE001 - a picture is not worth the node, nor the next truck
+            reason = f'internal error:\n{traceback.format_exc()}'
+        else:
+            self.pictures += 1
             return
-        self.pictures += 1
+        self.pictures_failed += 1
+        self.get_logger().warn(f'track {track_id}: picture not written: {reason}')
 
     def _publish_diagnostics(self) -> None:
         values = {'models': self.models, 'inspected': self.inspected,
@@ -187,9 +191,10 @@ class InspectionNode(StageNode):
         self.spin_until_quiet(executor, self._drain_s, lambda: self.models)
         self._carriage_pub.wait_for_all_acked(Duration(seconds=5))
         self._publish_diagnostics()
-        drawn = (f'; {self.pictures} pictures in {self._pictures_dir}'
-                 f'{f", {self.pictures_failed} not written" if self.pictures_failed else ""}'
-                 if self._pictures_dir is not None else '')
+        drawn = ''
+        if self._pictures_dir is not None:
+            drawn = (f'; {self.pictures} pictures in {self._pictures_dir} '
+                     f'({self.pictures_failed} not written)')
         self.get_logger().info(f'{self.inspected} carriages of {self.models} models '
                                f'({self.no_carriage} without one, {self.drops.total} dropped)'
                                f'{drawn}')

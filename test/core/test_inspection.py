@@ -3,7 +3,8 @@ would (the tracker's speed 1 % off), against the simulator's truth."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 from functools import cache
 from pathlib import Path
 
@@ -28,7 +29,8 @@ from lidar_fhwa.core.inspection import (
     voxel_thin,
 )
 from lidar_fhwa.core.reconstruction import VehicleModel, yaw_pose
-from lidar_fhwa.eval.carriage_plot import carriage_frame_points, plot_carriage
+from lidar_fhwa.core.size_limits import OversizeAlarm
+from lidar_fhwa.eval.carriage_plot import carriage_frame_points, carriage_title, plot_carriage
 from lidar_fhwa.sim.inspection_passes import (
     PAPER_VEHICLES,
     CarriageSpec,
@@ -467,3 +469,16 @@ def test_a_carriage_picture_is_written(tmp_path: Path) -> None:
     # In the carriage frame the rear edge is x = 0 and the walls stand at +-width/2.
     local = carriage_frame_points(done.model.points, measured('open_with_tie_bars'))
     assert abs(np.percentile(local[:, 0], 0.5)) < 0.1
+
+
+def test_a_carriage_without_a_width_or_a_floor_is_drawn_all_the_same(tmp_path: Path) -> None:
+    # The node draws every carriage it publishes, unmeasured dimensions (NaN) included.
+    unseen = replace(measured('open_with_tie_bars'), width_m=math.nan, floor_height_m=math.nan)
+    alarm = OversizeAlarm('length_m', 'china_gb1589_2016', 14.0, 13.75, 0.05)
+    title = carriage_title(3, [alarm])
+    assert title == ('track 3: OVERSIZE length 14.00 m > 13.75 m (china_gb1589_2016, '
+                     'margin 0.05 m)')
+    out = plot_carriage(inspected('open_with_tie_bars').model.points, unseen,
+                        tmp_path / 'unseen.png', title=title)
+    assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert carriage_title(3, []) == 'track 3: within every limit checked'
