@@ -97,6 +97,8 @@ def _kmeans_plusplus_seeds(x: FloatArray, count: int,
     draw for draw, with its squared distances as it computes them, so the same seeds. Its
     public function checks its input for 0.6-1.7 ms a call, as long as the EM after it."""
     n = len(x)
+    # Unit sample weights as scikit-learn has them: its potentials are dot products with
+    # them, which round otherwise than np.sum, and a draw on the edge would pick another seed.
     ones = np.ones(n)
     squares = x * x
     trials = 2 + int(np.log(count))
@@ -106,7 +108,7 @@ def _kmeans_plusplus_seeds(x: FloatArray, count: int,
     potential = closest @ ones
     for c in range(1, count):
         draws = random_state.uniform(size=trials) * potential
-        candidates = np.searchsorted(np.cumsum(ones * closest), draws)
+        candidates = np.searchsorted(np.cumsum(closest), draws)
         np.clip(candidates, None, n - 1, out=candidates)
         to_candidates = _squared_distances(x[candidates], x, squares)
         np.minimum(closest, to_candidates, out=to_candidates)
